@@ -101,6 +101,10 @@ class ButtonsConfig:
         scaled by |S|) stays below this (>= 0).
     switch_patience : int
         ``uncertainty_then_exploit``: consecutive decisions below the threshold (>= 1).
+    n_refined_candidates : int
+        N >= 0 candidates drawn around the best-scoring ones of each landing-aware decision
+        (:mod:`thomas.buttons.refinement`; training and evaluation decisions alike); 0 (default)
+        draws none. Needs ``landing="distribution"``.
     """
 
     strategy: str = DEFAULT_STRATEGY
@@ -117,6 +121,7 @@ class ButtonsConfig:
     exploit_criterion: str = "seed"
     switch_threshold_bits: float = DEFAULT_SWITCH_THRESHOLD_BITS
     switch_patience: int = DEFAULT_SWITCH_PATIENCE
+    n_refined_candidates: int = 0
 
     def __post_init__(self) -> None:
         if self.push_depth is not None and not np.isfinite(self.push_depth):
@@ -142,6 +147,11 @@ class ButtonsConfig:
             raise ValueError(f"switch_threshold_bits must be >= 0; got {self.switch_threshold_bits!r}")
         if int(self.switch_patience) != self.switch_patience or self.switch_patience < 1:
             raise ValueError(f"switch_patience must be a positive integer; got {self.switch_patience!r}")
+        if int(self.n_refined_candidates) != self.n_refined_candidates or self.n_refined_candidates < 0:
+            raise ValueError(f"n_refined_candidates must be an integer >= 0; got {self.n_refined_candidates!r}")
+        if self.n_refined_candidates > 0 and self.landing != "distribution":
+            raise ValueError("n_refined_candidates > 0 needs landing='distribution' (it refines "
+                             f"landing-aware decisions); got landing={self.landing!r}")
         if any(int(c) != c or c < 0 for c in self.checkpoints):
             raise ValueError(f"checkpoints must be integers >= 0; got {self.checkpoints!r}")
         if self.panel_seed in self.novel_panel_seeds:

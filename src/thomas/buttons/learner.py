@@ -7,6 +7,7 @@ import math
 import numpy as np
 
 from thomas.exploration import CandidatePatches, landing_distribution, make_strategy
+from thomas.buttons.refinement import elite_positions, refine_behaviours
 from thomas.exploration.uncertainty_reduction import conditional_entropy
 from thomas.learning.lwpr import LWPR
 from thomas.learning.memory import (
@@ -160,7 +161,12 @@ class ButtonLearner:
             return self._random_decision(behaviours[0], predicted[0], std_px[0])
         index = np.flatnonzero(inside)
         if self.config.landing == "distribution" and strategy.ranks_candidates:
-            return self._landing_decision(strategy, rng, behaviours, index, predicted, std, std_px)
+            n_drawn = n_candidates
+            if self.config.n_refined_candidates > 0:
+                behaviours, predicted, std, std_px, index = self._refine(
+                    strategy, rng, behaviours, index, predicted, std, std_px)
+            return self._landing_decision(strategy, rng, behaviours, index, predicted, std, std_px,
+                                          n_drawn)
         patches = (y[index].astype(np.int64) // PATCH_SIZE_PX) * self.cols + (
             x[index].astype(np.int64) // PATCH_SIZE_PX
         )
@@ -183,15 +189,41 @@ class ButtonLearner:
             "score": score, "landing_p_chosen": np.nan, **_strategy_state(strategy),
         }
 
-    def _landing_decision(self, strategy, rng, behaviours, index, predicted, std, std_px) -> dict:
-        """Step 5 with Pr(q | b): S = the patches the K behaviours may land in; the behaviour with
-        the best expected score is chosen, and its most probable patch is the chosen patch."""
-        landing = landing_distribution(predicted[index], std[index], (self.height, self.width),
+    def _landing_candidates(self, predicted, std):
+        """Pr(q | b) of the given predictions and the candidate set S it spans."""
+        landing = landing_distribution(predicted, std, (self.height, self.width),
                                        patch_size_px=PATCH_SIZE_PX)
         patches = landing.patches
         buzzer = self.visual_buzzer_probability(patches)
         candidates = CandidatePatches(patches, np.column_stack([1.0 - buzzer, buzzer]),
                                       self.memory.counts(patches), self.memory.smoothing)
+        return landing, candidates
+
+    def _refine(self, strategy, rng, behaviours, index, predicted, std, std_px):
+        """Local refinement (:mod:`thomas.buttons.refinement`): N more candidates around the ones
+        the strategy itself scores best (side-effect free: :meth:`behaviour_scores`); returns
+        the K + N behaviours with their predictions and the positions of those inside the image."""
+        landing, candidates = self._landing_candidates(predicted[index], std[index])
+        elites = index[elite_positions(strategy.behaviour_scores(candidates, landing))]
+        new = refine_behaviours(behaviours[elites], self.config.n_refined_candidates,
+                                self.action_low, self.action_high, self.free, rng)
+        new_predicted, new_std = self.forward_model.predict(new[:, self.free], return_confidence=True)
+        behaviours = np.vstack([behaviours, new])
+        predicted = np.vstack([predicted, new_predicted])
+        std = np.vstack([std, new_std])
+        std_px = np.hypot(std[:, 0], std[:, 1])
+        x, y = predicted[:, 0], predicted[:, 1]
+        inside = (x >= 0) & (x < self.width) & (y >= 0) & (y < self.height)
+        return behaviours, predicted, std, std_px, np.flatnonzero(inside)
+
+    def _landing_decision(self, strategy, rng, behaviours, index, predicted, std, std_px,
+                          n_drawn) -> dict:
+        """Step 5 with Pr(q | b): S = the patches the K behaviours may land in; the behaviour with
+        the best expected score is chosen, and its most probable patch is the chosen patch.
+        Behaviours from position ``n_drawn`` on are refined ones (``refined_choice``)."""
+        landing, candidates = self._landing_candidates(predicted[index], std[index])
+        patches = landing.patches
+        buzzer = self.visual_buzzer_probability(patches)
         choice, score = strategy.choose(candidates, rng, landing)
         chosen = int(index[choice])
         mode_position = int(landing.positions[landing.indptr[choice]])
@@ -203,7 +235,7 @@ class ButtonLearner:
             "visual_p_buzzer": float(buzzer[mode_position]),
             "memory_p_buzzer": float(candidates.memory_proba[mode_position, OUTCOME_BUZZER]),
             "score": score, "landing_p_chosen": float(landing.probability[landing.indptr[choice]]),
-            **_strategy_state(strategy),
+            "refined_choice": bool(chosen >= n_drawn), **_strategy_state(strategy),
         }
 
     def learn(self, behaviour, location_px, buzzer_detected: bool) -> int | None:

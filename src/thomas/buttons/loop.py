@@ -269,6 +269,7 @@ def _row(decision: dict, info: dict, learner: ButtonLearner, phase: str, trainin
         "memory_p_buzzer": float(decision["memory_p_buzzer"]),
         "score": float(decision["score"]),
         "landing_p_chosen": float(decision["landing_p_chosen"]),
+        "refined_choice": bool(decision.get("refined_choice", False)),
         "exploring": bool(decision["exploring"]),
         "signal_bits": float(decision["signal_bits"]),
         "observed_x": np.nan if location is None else location[0],
