@@ -457,6 +457,8 @@ def buttons(
         help="uncertainty_then_exploit: switch below this expected H(M|V) reduction (bits x |S|, >= 0)."),
     switch_patience: int = typer.Option(
         None, "--switch-patience", help="uncertainty_then_exploit: decisions below the threshold (>= 1)."),
+    refine: int = typer.Option(
+        0, "--refine", help="Candidates drawn around the best-scoring ones per decision (>= 0; landing distribution)."),
 ) -> None:
     """Learn to detect and press doorbell buttons (seed Figs. 5-8); writes Parquet + figures."""
     from pathlib import Path
@@ -491,6 +493,11 @@ def buttons(
     _check_number("--switch-threshold", switch_threshold, at_least=0.0)
     if switch_patience is not None and switch_patience < 1:
         raise InputError(f"--switch-patience must be at least 1; got {switch_patience}")
+    if refine < 0 or refine > MAX_CANDIDATES:
+        raise InputError(f"--refine must be in 0 .. {MAX_CANDIDATES}; got {refine}")
+    if refine > 0 and landing != "distribution":
+        raise InputError(f"--refine needs --landing distribution (it refines landing-aware decisions); "
+                         f"got --landing {landing}")
     switch_threshold = DEFAULT_SWITCH_THRESHOLD_BITS if switch_threshold is None else switch_threshold
     switch_patience = DEFAULT_SWITCH_PATIENCE if switch_patience is None else switch_patience
     _check_seed("--seed", seed)
@@ -511,7 +518,8 @@ def buttons(
                                n_candidates=candidates, smoothing=smoothing, checkpoints=checkpoints,
                                n_eval_pushes=eval_pushes, push_depth=None if random_depth else 1.0,
                                landing=landing, exploit_criterion=exploit_criterion,
-                               switch_threshold_bits=switch_threshold, switch_patience=switch_patience)
+                               switch_threshold_bits=switch_threshold, switch_patience=switch_patience,
+                               n_refined_candidates=refine)
     except ValueError as error:
         raise InputError(str(error)) from None
     with Progress("[progress.description]{task.description}", BarColumn(), MofNCompleteColumn(),
