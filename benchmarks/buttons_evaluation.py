@@ -209,6 +209,82 @@ def tabulate(out: Path) -> str:
     return "\n".join(lines)
 
 
+PRESS_CATEGORIES = ("cap", "housing", "board", "off panel", "unseen")
+"""Where a training press landed on its own panel (patch level, :class:`thomas.buttons.NovelPanel` masks)."""
+
+
+def _press_category(patch: int, panel) -> str:
+    if patch < 0:
+        return "unseen"
+    if panel.functional[patch]:
+        return "cap"
+    if panel.in_buttons[patch]:
+        return "housing"
+    if panel.on_board is not None and panel.on_board[patch]:
+        return "board"
+    return "off panel"
+
+
+def _auc(scores, positive, negative) -> float:
+    from sklearn.metrics import roc_auc_score
+
+    if not positive.any() or not negative.any():
+        return float("nan")
+    keep = positive | negative
+    return float(roc_auc_score(positive[keep], scores[keep]))
+
+
+def diagnose(out: Path) -> str:
+    """Why a strategy's board AUC is (not) ahead: where its training presses land on its own
+    panel, which distinct patches its visual model was trained on, and the final board AUC on the
+    first novel panel split into caps vs plain board and caps vs housing (the final visual model's
+    scores of that panel are saved in ``images.npz``; the other novel panels' are not)."""
+    from thomas.buttons import load_novel_panels
+
+    frame = load_runs(out)
+    folders = {(json.loads((f / "summary.json").read_text()).get("label"), f) for f in
+               sorted((out / "runs").glob("*-seed*")) if (f / "summary.json").exists()}
+    panels = {p.panel_seed: p for p in load_novel_panels(sorted(set(frame.panel)))}
+    rows = []
+    novel = None
+    for label, folder in sorted(folders, key=lambda item: str(item[1])):
+        summary = json.loads((folder / "summary.json").read_text())
+        if novel is None:
+            novel = load_novel_panels([summary["config_novel_panel_seeds"][0]])[0]
+        panel = panels[summary["config_panel_seed"]]
+        pushes = pd.read_parquet(folder / "pushes.parquet")
+        train = pushes[pushes.phase == "train"]
+        categories = [_press_category(int(p), panel) for p in train.observed_patch]
+        row = {"strategy": label, "seed": summary["config_seed"]}
+        for category in PRESS_CATEGORIES:
+            row[f"presses {category}"] = categories.count(category) / len(categories)
+        pressed = train.observed_patch[train.observed_patch >= 0].to_numpy()
+        distinct = np.unique(pressed)
+        for category in PRESS_CATEGORIES[:4]:
+            row[f"distinct {category}"] = sum(_press_category(int(p), panel) == category for p in distinct)
+        scores = np.load(folder / "images.npz")["novel_buzzer_probability"].reshape(-1)
+        caps = novel.functional
+        plain_board = novel.on_board & ~novel.in_buttons
+        housing = novel.in_buttons & ~novel.functional
+        row["novel AUC caps vs plain board"] = _auc(scores, caps, plain_board)
+        row["novel AUC caps vs housing"] = _auc(scores, caps, housing)
+        row["novel AUC board"] = _auc(scores, caps, novel.on_board & ~caps)
+        row["novel housing share of board negatives"] = housing.sum() / (novel.on_board & ~caps).sum()
+        rows.append(row)
+    table = pd.DataFrame(rows)
+    table.to_csv(out / "diagnosis.csv", index=False)
+    lines = [f"Training presses by where they landed on the run's own panel (fraction of pushes), distinct "
+             f"pressed patches, and the final visual model on novel panel {novel.panel_seed} "
+             f"(mean [95 % CI] over runs):", ""]
+    columns = [c for c in table.columns if c not in ("strategy", "seed")]
+    lines += ["| strategy | runs | " + " | ".join(columns) + " |", "|" + "---|" * (len(columns) + 2)]
+    for strategy, group in table.groupby("strategy", sort=True):
+        cells = [_fmt(group[c], percent=c.startswith("presses")) if not c.startswith("distinct")
+                 else f"{group[c].mean():.1f}" for c in columns]
+        lines.append(f"| {strategy} | {len(group)} | " + " | ".join(cells) + " |")
+    return "\n".join(lines)
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--seeds", type=int, default=20)
@@ -223,7 +299,14 @@ def main() -> None:
     parser.add_argument("--workers", type=int, default=1)
     parser.add_argument("--out", type=Path, default=Path("runs/buttons-eval"))
     parser.add_argument("--table-only", action="store_true")
+    parser.add_argument("--diagnose", action="store_true",
+                        help="only write OUT/diagnosis.md: where training presses land, board AUC split")
     args = parser.parse_args()
+    if args.diagnose:
+        text = diagnose(args.out)
+        (args.out / "diagnosis.md").write_text(text + "\n")
+        print(text)
+        return
     from thomas.buttons import DEFAULT_NOVEL_PANEL_SEEDS
 
     strategies = args.strategies or available_strategies()

@@ -2,7 +2,8 @@
 
 Modules: :mod:`~thomas.buttons.config` (:class:`ButtonsConfig`, the env), :mod:`~thomas.buttons.learner`
 (:class:`ButtonLearner`), :mod:`~thomas.buttons.loop` (:func:`run_buttons`), :mod:`~thomas.buttons.evaluation`
-(novel panels, AUC), :mod:`~thomas.buttons.storage` (:func:`save_result`), :mod:`~thomas.buttons.figures`.
+(novel panels, AUC), :mod:`~thomas.buttons.storage` (:func:`save_result`), :mod:`~thomas.buttons.figures`,
+:mod:`~thomas.buttons.refinement` (local refinement of the candidates).
 
 One push (:meth:`ButtonLearner.propose`, the env step, then :meth:`ButtonLearner.learn`; :func:`run_buttons`
 loops over pushes):
@@ -18,7 +19,9 @@ loops over pushes):
 4. the visual model gives Pr(V = buzzer | p) from the patch's 459-dim feature (0.5 before it has
    seen a label);
 5. the strategy (:mod:`thomas.exploration`) picks a patch, or with landing distributions the
-   behaviour with the best expected score under Pr(q | b);
+   behaviour with the best expected score under Pr(q | b); with ``n_refined_candidates = N > 0``
+   N more candidates are first drawn around the best-scoring ones and the choice is made over all
+   K + N (:mod:`~thomas.buttons.refinement`, an option);
 6. the behaviour is executed in the env;
 7. the press location comes from fingertip *tracking* (``info["press_location_px"]``) and the
    outcome from the *acoustic detector* (``info["buzzer_detected"]``) -- never from physics state;
