@@ -43,6 +43,8 @@ from thomas.exploration import available_strategies
 
 CONFIDENCE = 0.95
 BASELINE_STRATEGY = "random"
+SECOND_BASELINE_STRATEGY = "exploitation"
+"""Pure exploitation: the issue's goal also compares the default's board AUC against it."""
 
 _NOVEL_PANELS = None
 
@@ -154,14 +156,14 @@ def load_runs(out: Path) -> pd.DataFrame:
     return pd.DataFrame(rows)
 
 
-def _paired(frame: pd.DataFrame, strategy: str, column: str) -> str:
+def _paired(frame: pd.DataFrame, strategy: str, column: str, baseline: str = BASELINE_STRATEGY) -> str:
     if column not in frame:
         return "--"
     paired = frame.pivot_table(index="seed", columns="strategy", values=column)
-    if not {strategy, BASELINE_STRATEGY} <= set(paired.columns):
+    if not {strategy, baseline} <= set(paired.columns):
         return "--"
-    both = paired[[strategy, BASELINE_STRATEGY]].dropna()
-    difference = both[strategy] - both[BASELINE_STRATEGY]
+    both = paired[[strategy, baseline]].dropna()
+    difference = both[strategy] - both[baseline]
     if len(difference) < 2:
         return "--"
     p_value = stats.wilcoxon(difference).pvalue if np.any(difference != 0) else 1.0
@@ -197,11 +199,16 @@ def tabulate(out: Path) -> str:
                   f"{len(switched)}/{len(group)}") if len(switched) else "--"
         lines.append(f"| {strategy} | {reliable} | {switch} |")
     lines.append("")
-    header = ["strategy"] + [f"{m} @{c} - random" for m, c in PAIRED]
-    lines += ["Paired differences against random (same seed), mean [95 % CI], Wilcoxon signed-rank p:", "",
-              "| " + " | ".join(header) + " |", "|" + "---|" * len(header)]
-    for strategy in sorted(set(frame.strategy) - {BASELINE_STRATEGY}):
-        lines.append("| " + " | ".join([strategy] + [_paired(frame, strategy, f"{m}_{c}") for m, c in PAIRED]) + " |")
+    for baseline in (BASELINE_STRATEGY, SECOND_BASELINE_STRATEGY):
+        if baseline not in set(frame.strategy):
+            continue
+        header = ["strategy"] + [f"{m} @{c} - {baseline}" for m, c in PAIRED]
+        lines += [f"Paired differences against {baseline} (same seed), mean [95 % CI], Wilcoxon signed-rank p:",
+                  "", "| " + " | ".join(header) + " |", "|" + "---|" * len(header)]
+        for strategy in sorted(set(frame.strategy) - {baseline}):
+            lines.append("| " + " | ".join([strategy] + [_paired(frame, strategy, f"{m}_{c}", baseline)
+                                                       for m, c in PAIRED]) + " |")
+        lines.append("")
     wall = frame.wall_s.dropna()
     if len(wall):
         lines.append("")
