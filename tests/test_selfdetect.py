@@ -155,7 +155,7 @@ def test_schedule_redraw_with_true_law():
 
 
 def test_stream_matches_batch_replay_and_decisions_stick():
-    recording = synthetic_recording(8, duration_s=80.0, fps=30.0)
+    recording = synthetic_recording(8, duration_s=100.0, fps=30.0)  # all 3 default looks (20, 40, 80 s)
     batch = SelfDetector(estimate_delay=False).fit(recording.commands, recording.tracks)
     stream = SelfDetector(estimate_delay=False)
     seen_self: set[str] = set()
@@ -167,7 +167,7 @@ def test_stream_matches_batch_replay_and_decisions_stick():
             now = {r.feature for r in results if r.decision == "self"}
             assert seen_self <= now  # a decision, once made, stays
             seen_self = now
-    assert n_looks == len(batch.looks_) >= 4
+    assert n_looks == len(batch.looks_) == 3
     assert stream.decided_at == {r.feature: r.decided_at_s for r in batch.results_ if r.decided_at_s}
     assert any(recording.is_self[f] for f in stream.decided_at)
     assert all(recording.is_self[f] for f in stream.decided_at)
@@ -374,3 +374,78 @@ def test_delay_binning_refuses_more_bins_than_the_bound(cap_s):
     assert DelayBinning(0.1, 0.1 * MAX_DELAY_BINS).n_bins == MAX_DELAY_BINS + 1  # at the bound: fine
     with pytest.raises(InputError, match="delay bins; at most 1000"):
         DelayBinning(0.1, cap_s)
+
+
+# ---------------------------------------------------------------- declustered circular shift
+
+
+def _blocked_null(n_blocks: int, width: int) -> np.ndarray:
+    """Null profile of ``n_blocks`` runs of ``width`` equal shifts, the top tenth never adjacent."""
+    top = n_blocks // 10
+    low = list(range(n_blocks - top))
+    order = []
+    for i, high in enumerate(range(n_blocks - top, n_blocks)):
+        order += [low[i], high]
+    order += low[top:]
+    return np.repeat(np.array(order, dtype=np.float64), width)
+
+
+@pytest.mark.parametrize("observed", [-1.0, 10.5, 44.5, 47.0, 49.5, 100.0])
+def test_declustered_p_value_is_the_rank_among_clusters(observed):
+    from thomas.selfdetect.detector import declustered_p_values, exceedance_cluster_size
+
+    n_blocks, width = 50, 4
+    null = _blocked_null(n_blocks, width)[None, :]
+    assert exceedance_cluster_size(null)[0] == width
+    # oracle: rank of the observed value among the 50 distinct block values
+    blocks_at_or_above = sum(v >= observed for v in range(n_blocks))
+    expected = (1 + blocks_at_or_above) / (1 + n_blocks)
+    assert declustered_p_values(np.array([observed]), null)[0] == pytest.approx(expected, rel=1e-12)
+
+
+def test_declustered_p_value_never_below_the_plain_one_and_equal_without_clusters():
+    from thomas.information.significance import resampling_p_values
+    from thomas.selfdetect.detector import declustered_p_values
+
+    rng = np.random.default_rng(3)
+    null = np.cumsum(rng.normal(size=(20, 500)), axis=1)  # smooth profiles: long clusters
+    observed = rng.normal(0, 20, size=20)
+    plain = resampling_p_values(observed, null)
+    assert np.all(declustered_p_values(observed, null) >= plain - 1e-15)
+    assert np.mean(declustered_p_values(observed, null) > plain) > 0.5
+    isolated = _blocked_null(50, 1)[None, :]  # every value above the 0.9 quantile stands alone
+    for value in (-1.0, 30.5, 48.5, 60.0):
+        assert declustered_p_values(np.array([value]), isolated)[0] == resampling_p_values(
+            np.array([value]), isolated
+        )[0]
+
+
+def test_cluster_quantile_outside_the_unit_interval_is_refused():
+    from thomas.selfdetect.detector import CircularShiftTest
+
+    with pytest.raises(InputError, match="cluster_quantile must be in"):
+        CircularShiftTest(cluster_quantile=1.0)
+
+
+@pytest.mark.slow
+def test_declustered_tail_and_stream_within_alpha_without_self_features():
+    """The declustered p-values are calibrated far in the tail (where the stream's looks test) and
+    the look-based stream stays within alpha."""
+    from thomas.selfdetect.detector import CircularShiftTest
+    from thomas.selfdetect.schedule import UniformGaps
+
+    declustered, stream = [], []
+    for seed in range(60):
+        recording = synthetic_recording(
+            9100 + seed, n_arm=0, n_hand=0, n_other_robot=4, n_other_agent=2, schedule=UniformGaps(0.8, 2.5)
+        )
+        detector = SelfDetector(test=CircularShiftTest(), estimate_delay=False, joints=False)
+        detector.fit(recording.commands, recording.tracks)
+        declustered.extend(r.p_value for r in detector.results_ if r.decision != "undecided")
+        stream.append(bool(detector.decided_at))
+    declustered = np.array(declustered)
+    for level in (0.002, 0.01, 0.05):
+        low, _ = binomial_interval(int(np.sum(declustered <= level)), declustered.size)
+        assert low <= level
+    low, _ = binomial_interval(int(np.sum(stream)), len(stream))
+    assert low <= 0.05

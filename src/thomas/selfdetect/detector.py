@@ -34,10 +34,11 @@ features a correction from the engine's registry
 (:data:`thomas.information.significance.CORRECTIONS`: ``bh`` FDR by default, ``holm`` FWER, ...).
 A feature with fewer than ``min_frames`` frames where M and D are defined is *undecided*.
 The **stream** (:meth:`SelfDetector.update`) tests them at ``n_looks`` pre-set *looks*
-(:class:`LookSchedule`, 10 s x 1.5^(k-1)), each at ``alpha / n_looks``: the union of the
+(:class:`LookSchedule`, 20, 40 and 80 s), each at ``alpha / n_looks``: the union of the
 look-wise discoveries has FDR (and, with no self feature, P(any false self)) at most ``alpha``.
-Resampling p-values cannot go below ``1 / (n_null + 1)``, which is why these decisions need
-20-50 s.
+Circular-shift p-values count the null in clusters of neighbouring shifts
+(:func:`declustered_p_values`): they cannot go below ``c / (n_null + c)`` (``c`` the cluster size,
+about 0.1 s of shifts), which is why these decisions need 40-80 s.
 
 **The sequential test** (``schedule-redraw``) needs no looks: the stream and :meth:`fit` score the
 same blocks (1 s), and a feature is declared self at the first block whose wealth reaches
@@ -102,6 +103,9 @@ __all__ = [
     "LookSchedule",
     "IndependenceTest",
     "CircularShiftTest",
+    "DEFAULT_CLUSTER_QUANTILE",
+    "declustered_p_values",
+    "exceedance_cluster_size",
     "ScheduleRedrawTest",
     "GTest",
     "PStarTest",
@@ -117,16 +121,19 @@ DEFAULT_MIN_FRAMES = 100
 """Fewer frames with M and D defined than this: the feature is undecided."""
 DEFAULT_MIN_ONSETS = 5
 """Fewer movement onsets than this: p = 1 (no evidence of movement beyond jitter)."""
-DEFAULT_FIRST_LOOK_S = 10.0
+DEFAULT_FIRST_LOOK_S = 20.0
 """Stream: seconds from the first frame to the first look."""
-DEFAULT_LOOK_RATIO = 1.5
+DEFAULT_LOOK_RATIO = 2.0
 """Stream: each look comes this many times later than the previous one."""
-DEFAULT_N_LOOKS = 8
+DEFAULT_N_LOOKS = 3
 """Stream: number of looks (alpha is split equally between them)."""
 DEFAULT_MIN_SHIFT_S = 4.0
 """Circular shift: shifts shorter than this are left out of the null, seconds."""
 DEFAULT_MIN_SHIFT_FRACTION = 0.05
 """Circular shift: ... and shifts closer than this fraction of N to 0."""
+DEFAULT_CLUSTER_QUANTILE = 0.9
+"""Circular shift: null shifts above this quantile of the null make the runs whose mean length is
+the cluster size of :func:`declustered_p_values` (``None`` in the test: plain ``(k+1)/(n+1)``)."""
 
 
 # --------------------------------------------------------------------------------------- tests
@@ -155,6 +162,67 @@ class IndependenceTest(ABC):
             Plug-in I(M; D), bits.
         p_value : ndarray, shape (K,)
         """
+
+
+def exceedance_cluster_size(null: np.ndarray, quantile: float = DEFAULT_CLUSTER_QUANTILE) -> np.ndarray:
+    """Mean length of the runs of consecutive null shifts above the null's ``quantile``.
+
+    The runs estimate of ``1 / theta``, theta the extremal index of the null profile: neighbouring
+    circular shifts give nearly the same table, so large null values come in clusters of about
+    this many shifts.
+
+    Parameters
+    ----------
+    null : ndarray, shape (F, n)
+        Null statistics in shift order (consecutive shifts are neighbours).
+    quantile : float
+        In (0, 1).
+
+    Returns
+    -------
+    ndarray, shape (F,)
+        Cluster size in shifts, >= 1 (1 where no null value lies above the quantile).
+    """
+    null = np.atleast_2d(np.asarray(null, dtype=np.float64))
+    if null.shape[1] == 0:
+        return np.ones(null.shape[0])
+    level = np.quantile(null, quantile, axis=1, keepdims=True)
+    above = null > level
+    runs = above[:, 0].astype(np.int64) + np.count_nonzero(above[:, 1:] & ~above[:, :-1], axis=1)
+    return np.maximum(1.0, above.sum(axis=1) / np.maximum(runs, 1))
+
+
+def declustered_p_values(observed: np.ndarray, null: np.ndarray, quantile: float = DEFAULT_CLUSTER_QUANTILE) -> np.ndarray:
+    """Circular-shift p-values that count the null in clusters of neighbouring shifts.
+
+    ``p = (k + c) / (n + c)`` with ``k`` the null shifts at or above the observed statistic, ``n``
+    the null shifts and ``c`` their cluster size (:func:`exceedance_cluster_size`). The plain
+    ``(k + 1) / (n + 1)`` treats the ``n`` shifts as exchangeable with shift 0, but the shifts next
+    to 0 are left out of the null (they carry a self feature's dependence), so shift 0 competes
+    alone against clusters of ``c`` near-copies: on recordings without self features the plain
+    p-value was at its floor ``1 / (n + 1)`` several times more often than ``1 / (n + 1)``
+    (measured in ``docs/selfdetect.md``). With ``n / c`` clusters of ``c`` equal values the formula
+    is the exact rank of the observed value among the clusters, ``(1 + k / c) / (1 + n / c)``.
+    Never below the plain p-value (``c >= 1``), equal to it when the null has no clusters.
+
+    Parameters
+    ----------
+    observed : ndarray, shape (F,)
+    null : ndarray, shape (F, n)
+        In shift order.
+    quantile : float
+
+    Returns
+    -------
+    ndarray, shape (F,)
+    """
+    observed = np.atleast_1d(np.asarray(observed, dtype=np.float64))
+    null = np.atleast_2d(np.asarray(null, dtype=np.float64))
+    plain = resampling_p_values(observed, null)
+    n = null.shape[1]
+    exceed = np.rint(plain * (n + 1) - 1)
+    cluster = exceedance_cluster_size(null, quantile)
+    return (exceed + cluster) / (n + cluster)
 
 
 def _tables(variables: FrameVariables) -> np.ndarray:
@@ -192,6 +260,11 @@ class CircularShiftTest(IndependenceTest):
         ... and shifts closer than this fraction of N to 0.
     extrapolate_tail : bool
         Gamma tail beyond the largest null value (approximate; off by default).
+    cluster_quantile : float or None
+        p-values count the null in clusters of neighbouring shifts
+        (:func:`declustered_p_values`, clusters = runs above this quantile of the null; default
+        0.9); ``None``: the plain ``(k + 1) / (n + 1)``, whose tail is anti-conservative on
+        recordings without self features (``docs/selfdetect.md``).
 
     Notes
     -----
@@ -204,8 +277,13 @@ class CircularShiftTest(IndependenceTest):
     min_shift_s: float = DEFAULT_MIN_SHIFT_S
     min_shift_fraction: float = DEFAULT_MIN_SHIFT_FRACTION
     extrapolate_tail: bool = False
+    cluster_quantile: float | None = DEFAULT_CLUSTER_QUANTILE
     name = "circular-shift"
     valid_for_autocorrelated = True
+
+    def __post_init__(self) -> None:
+        if self.cluster_quantile is not None and not 0.0 < self.cluster_quantile < 1.0:
+            raise InputError(f"cluster_quantile must be in (0, 1) or None, got {self.cluster_quantile!r}")
 
     def p_values(self, variables, testable):
         n_features = len(variables.features)
@@ -232,7 +310,10 @@ class CircularShiftTest(IndependenceTest):
         shifted = np.atleast_2d(shifted)
         null = shifted[:, min_shift : size - min_shift + 1]
         mi[rows] = shifted[:, 0]
-        p[rows] = resampling_p_values(shifted[:, 0], null, extrapolate_tail=self.extrapolate_tail)
+        if self.cluster_quantile is None or self.extrapolate_tail:
+            p[rows] = resampling_p_values(shifted[:, 0], null, extrapolate_tail=self.extrapolate_tail)
+        else:
+            p[rows] = declustered_p_values(shifted[:, 0], null, self.cluster_quantile)
         return mi, p
 
 
@@ -511,7 +592,11 @@ class LookSchedule:
     ratio : float
         Growth of the look time per look (> 1).
     n_looks : int
-        Number of looks (>= 1). Defaults: 10 s x 1.5^k, 8 looks, the last at ~171 s.
+        Number of looks (>= 1). Defaults: 20, 40 and 80 s (3 looks at ``alpha / 3``): with
+        the declustered circular-shift p-values (:func:`declustered_p_values`) fewer, later looks
+        decide sooner than 8 looks at ``alpha / 8`` (measured in ``docs/selfdetect.md``: median
+        40 s against 114 s; the old 10 s x 1.5^k, 8 looks with the plain p-values decided at
+        33.8 s but called a not-self feature self in 14 of 200 null recordings).
     """
 
     first_s: float = DEFAULT_FIRST_LOOK_S
