@@ -42,11 +42,16 @@ def test_jitter_estimate_ignores_steady_drift(sigma):
     assert estimate == pytest.approx(sigma, rel=0.08)
 
 
-def test_static_jitter_moves_at_the_false_move_rate():
+@pytest.mark.parametrize("window_s", [0.0, 0.1, 0.5])
+def test_static_jitter_moves_at_the_false_move_rate(window_s):
+    # the difference of two independently jittered positions is Rayleigh(sqrt 2 sigma) whatever
+    # their distance in frames: the same threshold gives the same false-move rate for any window
     rng = np.random.default_rng(1)
     t = np.arange(20000) / 30.0
     xy = 100 + rng.normal(0, 1.0, size=(t.size, 2))
-    variables = frame_variables(pd.DataFrame({"t": [0.0]}), tracks_of("s", t, xy))
+    variables = frame_variables(
+        pd.DataFrame({"t": [0.0]}), tracks_of("s", t, xy), threshold=MovementThreshold(window_s=window_s)
+    )
     rate = variables.moved[0, variables.defined[0]].mean()
     assert rate == pytest.approx(0.01, abs=0.004)
     assert 3.8 < variables.threshold_px[0] < 4.8  # ~4.3 px for 1 px jitter
@@ -62,6 +67,48 @@ def test_no_differencing_across_gaps():
     k = variables.features.index("a")
     assert not variables.defined[k, 4] and not variables.defined[k, 5]
     assert not variables.moved[k].any()
+
+
+@pytest.mark.parametrize(("window_s", "interval_s", "expected"), [
+    (0.0, 1 / 60, 1), (0.1, 1 / 60, 6), (0.1, 1 / 15, 2), (0.1, 1 / 30, 3), (0.1, 0.5, 1), (0.25, 0.1, 3),
+])
+def test_lag_frames_spans_the_window(window_s, interval_s, expected):
+    from thomas.selfdetect.variables import lag_frames
+
+    assert lag_frames(window_s, interval_s) == expected
+    assert MovementThreshold(window_s=window_s).lag(interval_s) == expected
+
+
+def test_lagged_steps_match_a_loop_over_frames():
+    from thomas.selfdetect.variables import lagged_steps
+
+    rng = np.random.default_rng(4)
+    t = np.cumsum(np.where(rng.random(60) < 0.1, 0.3, 0.1))  # some camera gaps (0.3 s > 1.5 x 0.1 s)
+    positions = rng.normal(0, 5, size=(2, 60, 2))
+    positions[0, rng.random(60) < 0.2] = np.nan
+    for lag in (1, 3):
+        step, defined = lagged_steps(positions, t, lag, 0.15, start=2, stop=50)
+        for column, i in enumerate(range(max(2, lag), 50)):
+            for k in range(2):
+                gap_free = all(t[u] - t[u - 1] <= 0.15 for u in range(i - lag + 1, i + 1))
+                seen = np.isfinite(positions[k, i, 0]) and np.isfinite(positions[k, i - lag, 0])
+                assert defined[k, column] == (gap_free and seen)
+                if seen:
+                    assert step[k, column] == pytest.approx(np.hypot(*(positions[k, i] - positions[k, i - lag])))
+
+
+def test_slow_motion_at_a_high_frame_rate_moves_on_a_fixed_time_scale():
+    # 30 px/s at 60 fps: 0.5 px per frame, below a 1 px threshold; 3 px per 0.1 s, above it
+    t = np.arange(600) / 60.0
+    xy = np.stack([30.0 * t, np.zeros_like(t)], axis=1)
+    commands = pd.DataFrame({"t": [0.0]})
+    per_frame = MovementThreshold(min_threshold_px=1.0, window_s=0.0)
+    windowed = MovementThreshold(min_threshold_px=1.0, window_s=0.1)
+    assert not frame_variables(commands, tracks_of("a", t, xy), threshold=per_frame).moved.any()
+    variables = frame_variables(commands, tracks_of("a", t, xy), threshold=windowed)
+    assert variables.moved[0, 6:].all() and not variables.defined[0, :6].any()
+    with pytest.raises(ValueError, match="window_s must be"):
+        MovementThreshold(window_s=-0.1)
 
 
 def test_camera_gap_is_not_differenced():

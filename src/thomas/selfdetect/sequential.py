@@ -68,6 +68,7 @@ from thomas.selfdetect.variables import (
     MovementThreshold,
     jitter_scale,
     consecutive_frames,
+    lagged_steps,
 )
 
 __all__ = [
@@ -186,6 +187,7 @@ class RedrawBetting:
         self._refresh_at: float | None = None
         self._thresholds: dict[str, float] = {}
         self._median_dt = math.nan
+        self._lag_frames = 1
         self._seen: set[str] = set()
         self._seen_upto = 0
         self.history: list[tuple[float, dict[str, float]]] = []
@@ -276,6 +278,7 @@ class RedrawBetting:
         values = np.maximum(self.threshold.min_threshold_px, scaled)
         self._thresholds = {name: float(v) for name, v in zip(features, values)}
         self._median_dt = float(np.median(np.diff(frames_s[:n]))) if n >= 2 else math.nan
+        self._lag_frames = self.threshold.lag(self._median_dt)
 
     def _lag_weights(self, features, n_lags: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """The noisy-OR model from past counts (see the module docstring).
@@ -341,13 +344,13 @@ class RedrawBetting:
             m = max(len(self._seen), 1)
         decide_log = math.log(m / self.alpha)
         wealth_now: dict[str, float] = {}
-        first = max(lo, 1)
+        first = max(lo, self._lag_frames)
         if hi > first:
             t = frames_s[first:hi]
-            step = np.linalg.norm(positions[:, first:hi] - positions[:, first - 1 : hi - 1], axis=2)
-            gap_ok = (frames_s[first:hi] - frames_s[first - 1 : hi - 1]) <= self.threshold.gap_factor * self._median_dt
+            step, defined = lagged_steps(
+                positions, frames_s, self._lag_frames, self.threshold.gap_factor * self._median_dt, first, hi
+            )
             thresholds = np.array([self._thresholds[f] for f in features])
-            defined = np.isfinite(step) & gap_ok[None, :]
             moved = defined & (np.where(defined, step, 0.0) > thresholds[:, None])
             cap = self.binning.cap_s
             width = self.binning.bin_width_s

@@ -3,11 +3,12 @@
 * **Frames.** A recording's frame times are the union of its track timestamps (detections closer
   than :data:`FRAME_TIME_TOLERANCE_S` are one frame). All features are assumed to be tracked on the
   same camera clock; a feature that is not detected in a frame simply has no position there.
-* **M (moved).** ``M[k, i] = 1`` if feature ``k``'s displacement between frames ``i - 1`` and ``i``
-  exceeds its movement threshold. ``M[k, i]`` is *undefined* if the feature is missing in frame
-  ``i`` or ``i - 1``, or if the camera skipped frames between them (interval longer than
-  ``gap_factor`` times the median frame interval): displacements are never taken across gaps, so
-  a return after a dropout never looks like a jump.
+* **M (moved).** ``M[k, i] = 1`` if feature ``k``'s displacement between frames ``i - L`` and ``i``
+  exceeds its movement threshold, ``L`` the frames spanning ``MovementThreshold.window_s`` (at
+  least 1; ``window_s = 0``: consecutive frames). ``M[k, i]`` is *undefined* if the feature is
+  missing in frame ``i`` or ``i - L``, or if the camera skipped frames between them (an interval
+  longer than ``gap_factor`` times the median frame interval): displacements are never taken
+  across gaps, so a return after a dropout never looks like a jump.
 * **Movement threshold** (per feature, in pixels)::
 
       threshold = max(min_threshold_px, 2 * jitter_px * sqrt(ln(1 / false_move_rate)))
@@ -58,6 +59,9 @@ __all__ = [
     "frame_times",
     "position_grid",
     "consecutive_frames",
+    "DEFAULT_WINDOW_S",
+    "lag_frames",
+    "lagged_steps",
     "jitter_scale",
     "movement",
     "delay_since_command",
@@ -75,6 +79,10 @@ DEFAULT_MIN_THRESHOLD_PX = 0.5
 """Floor of the movement threshold, pixels (for jitter-free, e.g. projected, tracking)."""
 DEFAULT_GAP_FACTOR = 1.5
 """A frame interval longer than this many median intervals is a camera gap (no differencing)."""
+DEFAULT_WINDOW_S = 0.1
+"""Time scale of M, seconds (0: consecutive frames). 0.1 s, one delay bin: at 60 fps M compares
+positions 6 frames apart, at 15 fps 2 (measured in ``docs/selfdetect.md``: the per-frame M missed
+the slowest arm markers at 45-60 fps, this one none)."""
 FRAME_TIME_TOLERANCE_S = 1e-3
 """Detections whose timestamps differ by less than this belong to the same frame."""
 MIN_JITTER_SAMPLES = 8
@@ -95,11 +103,19 @@ class MovementThreshold:
         Lower bound of the threshold, pixels (>= 0).
     gap_factor : float
         Frame intervals above ``gap_factor`` times the median interval are gaps (> 1).
+    window_s : float
+        Time scale of M, seconds (>= 0): M compares a feature's position with its position
+        :func:`lag_frames` frames earlier, the frames spanning about ``window_s`` (at least one).
+        ``0`` = consecutive frames (per-frame displacement). The jitter of a difference of two
+        positions does not depend on how far apart they are, so the threshold is the same for
+        every window, while a slow movement covers ``lag`` times as many pixels: on a fixed time
+        scale M does not miss slow or small motion at high frame rates.
     """
 
     false_move_rate: float = DEFAULT_FALSE_MOVE_RATE
     min_threshold_px: float = DEFAULT_MIN_THRESHOLD_PX
     gap_factor: float = DEFAULT_GAP_FACTOR
+    window_s: float = DEFAULT_WINDOW_S
 
     def __post_init__(self) -> None:
         if not 0.0 < self.false_move_rate < 1.0:
@@ -108,6 +124,12 @@ class MovementThreshold:
             raise ValueError(f"min_threshold_px must be >= 0, got {self.min_threshold_px}")
         if not self.gap_factor > 1.0:
             raise ValueError(f"gap_factor must be > 1, got {self.gap_factor}")
+        if not (np.isfinite(self.window_s) and self.window_s >= 0.0):
+            raise ValueError(f"window_s must be a finite number >= 0, got {self.window_s}")
+
+    def lag(self, median_interval_s: float) -> int:
+        """Frames between the two positions M compares (:func:`lag_frames`)."""
+        return lag_frames(self.window_s, median_interval_s)
 
     @property
     def jitter_multiplier(self) -> float:
@@ -333,6 +355,67 @@ def jitter_scale(positions: np.ndarray, consecutive: np.ndarray) -> np.ndarray:
     return out
 
 
+def lag_frames(window_s: float, median_interval_s: float) -> int:
+    """Frames spanning about ``window_s`` seconds: ``max(1, round(window_s / median interval))``.
+
+    Parameters
+    ----------
+    window_s : float
+        Seconds (0: one frame).
+    median_interval_s : float
+        Median frame interval, seconds (NaN or <= 0: one frame).
+
+    Returns
+    -------
+    int
+    """
+    if not window_s > 0 or not np.isfinite(median_interval_s) or not median_interval_s > 0:
+        return 1
+    return max(1, int(np.floor(window_s / median_interval_s + 0.5)))
+
+
+def lagged_steps(
+    positions: np.ndarray,
+    frames_s: np.ndarray,
+    lag: int,
+    max_interval_s: float,
+    start: int = 0,
+    stop: int | None = None,
+) -> tuple[np.ndarray, np.ndarray]:
+    """Displacement of every feature between frame ``i - lag`` and frame ``i``.
+
+    Parameters
+    ----------
+    positions : ndarray, shape (K, N, 2), pixels (NaN = not seen)
+    frames_s : ndarray, shape (N,), seconds
+    lag : int
+        Frames back (>= 1).
+    max_interval_s : float
+        A frame interval longer than this is a camera gap, seconds.
+    start, stop : int
+        Frames ``i`` in ``[max(start, lag), stop)`` (default: all).
+
+    Returns
+    -------
+    step : ndarray, shape (K, stop - max(start, lag)), pixels
+        ``|p_i - p_{i - lag}|`` (NaN where either position is missing).
+    defined : ndarray of bool, same shape
+        Both positions seen and no camera gap among the ``lag`` intervals between them.
+    """
+    stop = frames_s.size if stop is None else int(stop)
+    start = max(int(start), int(lag))
+    n_features = positions.shape[0]
+    if stop <= start:
+        return np.zeros((n_features, 0)), np.zeros((n_features, 0), dtype=bool)
+    step = np.linalg.norm(positions[:, start:stop] - positions[:, start - lag : stop - lag], axis=2)
+    intervals_ok = np.diff(frames_s[start - lag : stop]) <= max_interval_s  # interval u: frames u, u + 1
+    bad = np.concatenate([[0], np.cumsum(~intervals_ok)])
+    local = np.arange(lag, stop - start + lag)  # frame i = start - lag + local
+    window_ok = (bad[local] - bad[local - lag]) == 0
+    defined = np.isfinite(step) & window_ok[None, :]
+    return step, defined
+
+
 def movement(
     positions: np.ndarray,
     frames_s: np.ndarray,
@@ -363,10 +446,11 @@ def movement(
     moved = np.zeros((n_features, n_frames), dtype=bool)
     observed = np.zeros((n_features, n_frames), dtype=bool)
     if n_frames >= 2:
-        step = np.linalg.norm(positions[:, 1:] - positions[:, :-1], axis=2)
-        ok = np.isfinite(step) & consecutive[1:][None, :]
-        observed[:, 1:] = ok
-        moved[:, 1:] = ok & (np.where(ok, step, 0.0) > threshold_px[:, None])
+        median = float(np.median(np.diff(frames_s)))
+        lag = threshold.lag(median)
+        step, ok = lagged_steps(positions, frames_s, lag, threshold.gap_factor * median)
+        observed[:, lag:] = ok
+        moved[:, lag:] = ok & (np.where(ok, step, 0.0) > threshold_px[:, None])
     return moved, observed, threshold_px, jitter
 
 
