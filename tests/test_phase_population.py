@@ -42,6 +42,26 @@ def test_discrete_rates_are_jittered_within_the_lattice():
     assert table["jittered"].all() and not table["bimodal"].any()
 
 
+def test_two_level_samples_keep_their_two_clusters():
+    """0/1 values: a 50/50 split is bimodal, a 95/5 split and a binomial comb are not."""
+    rng = np.random.default_rng(5)
+    halves = pd.concat([_table(rng.permutation(np.repeat([0.0, 1.0], 50)), s) for s in range(5)])
+    table = bimodality_by_step(halves, seed=0)
+    assert table["jittered"].all() and table["bimodal"].all()
+    rare = pd.concat([_table(rng.permutation(np.repeat([0.0, 1.0], [95, 5])), s) for s in range(10)])
+    assert not bimodality_by_step(rare, seed=0)["bimodal"].any()
+    jittered = jitter(np.repeat([0.0, 1.0], 50), np.random.default_rng(6))
+    assert np.all(np.abs(jittered - np.repeat([0.0, 1.0], 50)) <= 0.05 + 1e-12)
+    # a known lattice (success out of 10 pushes): 0/1 rates are its two ends, jittered by +-0.05
+    known = jitter(np.repeat([0.0, 1.0], 50), np.random.default_rng(7), spacing=0.1)
+    assert np.all(np.abs(known - np.repeat([0.0, 1.0], 50)) <= 0.05 + 1e-12)
+    assert bimodality_by_step(halves, spacing=0.1, seed=0)["bimodal"].all()
+    comb = pd.concat([_table(rng.binomial(10, 0.5, 100) / 10, s) for s in range(5)])
+    assert not bimodality_by_step(comb, spacing=0.1, seed=0)["bimodal"].any()
+    with pytest.raises(ValueError, match="spacing must be finite and > 0"):
+        jitter(np.zeros(3), rng, spacing=0.0)
+
+
 def test_flags_on_fold_runs_and_on_smooth_runs():
     folds, _ = curve_collection("stochastic_fold", 16, n_steps=250, seed=2)
     results = PhaseDetector().detect(folds)

@@ -3,8 +3,16 @@
 At a step where some runs have made the jump and others have not, the distribution of the metric
 across runs is bimodal -- the *modality* flag of catastrophe theory. Hartigan & Hartigan's (1985)
 dip test (package ``diptest``) tests unimodality; it assumes a continuous distribution, so values
-on a lattice (success rates k/N, 0/1 outcomes) are **jittered** uniformly within half the lattice
-spacing first (with a seeded generator). The p-values of the steps tested are corrected for
+on a lattice (success rates k/N, 0/1 outcomes) are **jittered** uniformly first (with a seeded
+generator). With three or more levels observed the jitter spreads each level over half the lattice
+spacing either side, which turns the lattice distribution into a piecewise-flat density with the
+same modes (jitter much narrower than that turns a unimodal binomial comb into many modes: the dip
+test then calls 92-100 % of Binomial(10, 1/2) samples of 100 bimodal). With only **two** levels
+observed that spreading makes the two levels one flat block, so a 50/50 split of 0/1 values --
+the clearest bimodality there is -- looks uniform; two levels are therefore jittered by only
+:data:`TWO_LEVEL_JITTER_FRACTION` of their distance (two tight clusters: bimodal when both are
+well populated). A caller that knows the metric's lattice (e.g. ``1/N`` for a success rate out of
+``N`` pushes) can give it as ``spacing``. The p-values of the steps tested are corrected for
 multiplicity by Benjamini-Hochberg.
 
 Reference: Hartigan, J. A., & Hartigan, P. M. (1985). The dip test of unimodality. *Annals of
@@ -19,7 +27,8 @@ import pandas as pd
 from thomas.analysis.curves import DEFAULT_METRIC, RUN_COLUMN, STEP_COLUMN
 from thomas.information.significance import benjamini_hochberg
 
-__all__ = ["DEFAULT_TESTED_STEPS", "lattice_spacing", "jitter", "bimodality_by_step"]
+__all__ = ["DEFAULT_TESTED_STEPS", "TWO_LEVEL_JITTER_FRACTION", "lattice_spacing", "jitter",
+           "bimodality_by_step"]
 
 DEFAULT_TESTED_STEPS = 10
 """Steps tested when none are given (evenly spaced over the common steps)."""
@@ -27,6 +36,10 @@ LATTICE_MAX_LEVELS = 0.5
 """Values are treated as discrete when they take at most this fraction of distinct levels."""
 MIN_RUNS = 4
 """Runs needed at a step (the dip test is undefined below)."""
+TWO_LEVEL_JITTER_FRACTION = 0.05
+"""Half-width of the jitter of a two-level sample, as a fraction of the distance between the levels.
+Small enough that the levels stay two clusters; with 100 values the dip test then calls a 50/50
+split bimodal and a 95/5 split at about its nominal level."""
 
 
 def lattice_spacing(values: np.ndarray) -> float | None:
@@ -37,12 +50,32 @@ def lattice_spacing(values: np.ndarray) -> float | None:
     return float(np.min(np.diff(levels)))
 
 
-def jitter(values: np.ndarray, rng: np.random.Generator) -> np.ndarray:
-    """Uniform jitter within half the lattice spacing (values unchanged if not on a lattice)."""
+def jitter(values: np.ndarray, rng: np.random.Generator, *, spacing: float | None = None) -> np.ndarray:
+    """Uniform jitter of lattice values (module docstring); unchanged if not on a lattice.
+
+    Parameters
+    ----------
+    values : ndarray, shape (n,)
+    rng : numpy.random.Generator
+    spacing : float, optional
+        The metric's lattice spacing when known; default inferred (:func:`lattice_spacing`).
+
+    Returns
+    -------
+    ndarray, shape (n,)
+        ``values`` plus uniform noise of half-width ``spacing / 2`` (three or more observed levels,
+        or a given ``spacing``) or ``TWO_LEVEL_JITTER_FRACTION * spacing`` (two levels, inferred).
+    """
     values = np.asarray(values, dtype=float)
-    spacing = lattice_spacing(values)
     if spacing is None:
-        return values
+        spacing = lattice_spacing(values)
+        if spacing is None:
+            return values
+        if len(np.unique(values)) == 2:
+            half_width = TWO_LEVEL_JITTER_FRACTION * spacing
+            return values + rng.uniform(-half_width, half_width, values.shape)
+    elif not (np.isfinite(spacing) and spacing > 0):
+        raise ValueError(f"spacing must be finite and > 0; got {spacing!r}")
     return values + rng.uniform(-spacing / 2, spacing / 2, values.shape)
 
 
@@ -53,6 +86,7 @@ def bimodality_by_step(
     steps=None,
     n_steps: int = DEFAULT_TESTED_STEPS,
     alpha: float = 0.05,
+    spacing: float | None = None,
     seed=None,
 ) -> pd.DataFrame:
     """Dip test of the metric across runs at fixed steps.
@@ -67,6 +101,8 @@ def bimodality_by_step(
     n_steps : int
     alpha : float
         FDR level.
+    spacing : float, optional
+        The metric's lattice spacing when known (see :func:`jitter`).
     seed : int, Generator or None
         For the jitter.
 
@@ -95,10 +131,10 @@ def bimodality_by_step(
             rows.append({"step": step, "n_runs": len(values), "jittered": False,
                          "dip": np.nan, "p_value": np.nan})
             continue
-        spacing = lattice_spacing(values)
-        sample = jitter(values, rng)
+        on_lattice = spacing is not None or lattice_spacing(values) is not None
+        sample = jitter(values, rng, spacing=spacing)
         dip, p_value = diptest.diptest(sample)
-        rows.append({"step": step, "n_runs": len(values), "jittered": spacing is not None,
+        rows.append({"step": step, "n_runs": len(values), "jittered": on_lattice,
                      "dip": float(dip), "p_value": float(p_value)})
     table = pd.DataFrame(rows)
     tested = table["p_value"].notna().to_numpy()
