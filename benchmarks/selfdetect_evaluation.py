@@ -9,7 +9,10 @@ efferent-afferent delay classifier. Ground truth comes from the world (``self`` 
 self feature was declared, median over the self features that were declared.
 
 Run:  MUJOCO_GL=egl .venv/bin/python benchmarks/selfdetect_evaluation.py --seeds 20 --duration 60
-(``--tracking projected`` by default: image tracking renders every frame and is ~100x slower.)
+(``--tracking projected`` by default: image tracking renders every frame and is ~100x slower;
+``--joint-probability 1`` records the babbling of earlier versions, every command setting all five
+joints, default 0.6 = :data:`thomas.sim.babbling.ROBOT_JOINT_PROBABILITY`; ``--window-s 0`` the
+per-frame movement variable M.)
 """
 
 from __future__ import annotations
@@ -24,8 +27,8 @@ from thomas.experiments.babbling import record_babbling
 from thomas.selfdetect.delay import StoytchevClassifier
 from thomas.selfdetect.detector import SelfDetector
 from thomas.selfdetect.schedule import UniformGaps
-from thomas.selfdetect.variables import DEFAULT_FALSE_MOVE_RATE, MovementThreshold
-from thomas.sim.babbling import MAX_GAP_S, MIN_GAP_S
+from thomas.selfdetect.variables import DEFAULT_FALSE_MOVE_RATE, DEFAULT_WINDOW_S, MovementThreshold
+from thomas.sim.babbling import MAX_GAP_S, MIN_GAP_S, ROBOT_JOINT_PROBABILITY
 
 #: Which of the robot's joints move each of its markers (assets/arm.xml): a marker on a link moves
 #: with the joints between the base and that link, except a joint whose axis passes through the
@@ -43,9 +46,10 @@ JOINT_TRUTH = {
 METHODS = ("circular-shift", "circular-shift+holm", "schedule-redraw", "g-test", "p-star", "stoytchev")
 
 
-def evaluate_run(run, seed: int, false_move_rate: float = DEFAULT_FALSE_MOVE_RATE) -> list[dict]:
+def evaluate_run(run, seed: int, false_move_rate: float = DEFAULT_FALSE_MOVE_RATE,
+                 window_s: float = DEFAULT_WINDOW_S) -> list[dict]:
     rows = []
-    threshold = MovementThreshold(false_move_rate=false_move_rate)
+    threshold = MovementThreshold(false_move_rate=false_move_rate, window_s=window_s)
     truth = run.truth
     for method in METHODS:
         started = time.perf_counter()
@@ -131,20 +135,24 @@ def main() -> None:
     parser.add_argument("--fps", type=float, default=30.0)
     parser.add_argument("--tracking", default="projected", choices=["projected", "image"])
     parser.add_argument("--false-move-rate", type=float, default=DEFAULT_FALSE_MOVE_RATE)
+    parser.add_argument("--joint-probability", type=float, default=ROBOT_JOINT_PROBABILITY)
+    parser.add_argument("--window-s", type=float, default=DEFAULT_WINDOW_S)
     parser.add_argument("--out", default=None, help="CSV of per-feature rows")
     args = parser.parse_args()
     rows = []
     for seed in range(args.first_seed, args.first_seed + args.seeds):
         started = time.perf_counter()
-        run = record_babbling(args.duration, args.fps, seed, tracking=args.tracking)
+        run = record_babbling(args.duration, args.fps, seed, tracking=args.tracking,
+                              joint_probability=args.joint_probability)
         recorded = time.perf_counter() - started
-        rows.extend(evaluate_run(run, seed, args.false_move_rate))
+        rows.extend(evaluate_run(run, seed, args.false_move_rate, args.window_s))
         print(f"seed {seed}: recorded in {recorded:.1f} s, evaluated in {time.perf_counter() - started - recorded:.1f} s", flush=True)
     frame = pd.DataFrame(rows)
     if args.out:
         frame.to_csv(args.out, index=False)
     print(f"\n{args.seeds} seeds, {args.duration:g} s at {args.fps:g} fps, tracking={args.tracking}, alpha=0.05, "
-          f"false-move rate {args.false_move_rate:g}")
+          f"false-move rate {args.false_move_rate:g}, joint probability {args.joint_probability:g}, "
+          f"M window {args.window_s:g} s")
     print(summarise(frame).to_string(index=False, float_format=lambda v: f"{v:.3f}"))
 
 

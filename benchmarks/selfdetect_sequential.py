@@ -11,11 +11,14 @@
    circular-shift fit in the same process.
 
 Tests compared: ``betting`` (schedule-redraw with the true law), ``betting-empirical`` (the
-recording's own gaps resampled: the law assumed, not known), ``looks`` (circular shift at the 8
-pre-set looks, today's default stream), ``transfer-entropy`` (T(D -> M), circular-shift null, same
-looks).
+recording's own gaps resampled: the law assumed, not known), ``looks`` (circular shift, declustered
+p-values, at the 3 default looks 20, 40, 80 s), ``transfer-entropy`` (T(D -> M), circular-shift
+null, same looks); and the versions before this round: ``betting-per-frame`` (M from consecutive
+frames, ``window_s=0``) and ``looks-plain-8`` (plain ``(k+1)/(n+1)`` circular-shift p-values, 8 looks
+10 s x 1.5^k, per-frame M).
 
 Run:  flock /tmp/thomas-heavy.lock .venv/bin/python benchmarks/selfdetect_sequential.py --mixed 60 --null 200
+(``--methods betting,looks`` runs a subset.)
 Timings are wall-clock on whatever machine runs it (noisy on a shared machine).
 """
 
@@ -28,11 +31,15 @@ import numpy as np
 import pandas as pd
 from scipy.stats import binomtest
 
-from thomas.selfdetect import SelfDetector, UniformGaps, synthetic_recording
+from thomas.selfdetect import LookSchedule, MovementThreshold, SelfDetector, UniformGaps, synthetic_recording
+from thomas.selfdetect.detector import CircularShiftTest
 
 ALPHA = 0.05
 FAMILIES = ("uniform", "exponential")
-METHODS = ("betting", "betting-empirical", "looks", "transfer-entropy")
+METHODS = ("betting", "betting-empirical", "looks", "transfer-entropy", "betting-per-frame", "looks-plain-8")
+PER_FRAME = MovementThreshold(window_s=0.0)
+OLD_LOOKS = LookSchedule(first_s=10.0, ratio=1.5, n_looks=8)
+JOINT_METHODS = ("betting", "betting-per-frame")
 
 
 def recording_for(seed: int, family: str, *, with_self: bool = True):
@@ -47,6 +54,12 @@ def recording_for(seed: int, family: str, *, with_self: bool = True):
 def detector_for(method: str, recording, *, joints: bool) -> SelfDetector:
     if method == "betting":
         return SelfDetector(test="schedule-redraw", law=recording.law, estimate_delay=joints, joints=joints)
+    if method == "betting-per-frame":
+        return SelfDetector(test="schedule-redraw", law=recording.law, estimate_delay=joints, joints=joints,
+                            threshold=PER_FRAME)
+    if method == "looks-plain-8":
+        return SelfDetector(test=CircularShiftTest(cluster_quantile=None), looks=OLD_LOOKS, threshold=PER_FRAME,
+                            estimate_delay=False, joints=False)
     if method == "betting-empirical":
         return SelfDetector(test="schedule-redraw", estimate_delay=False, joints=False)
     if method == "transfer-entropy":
@@ -54,16 +67,16 @@ def detector_for(method: str, recording, *, joints: bool) -> SelfDetector:
     return SelfDetector(estimate_delay=False, joints=False)
 
 
-def mixed(n: int, first_seed: int) -> pd.DataFrame:
+def mixed(n: int, first_seed: int, methods=METHODS) -> pd.DataFrame:
     rows = []
     for i in range(n):
         family = FAMILIES[i % 2]
         seed = first_seed + i
         recording = recording_for(seed, family)
         joint_names = sorted(set(recording.commands["joint"]))
-        for method in METHODS:
+        for method in methods:
             started = time.perf_counter()
-            detector = detector_for(method, recording, joints=method == "betting")
+            detector = detector_for(method, recording, joints=method in JOINT_METHODS)
             detector.fit(recording.commands, recording.tracks)
             seconds = time.perf_counter() - started
             for r in detector.results_:
@@ -74,8 +87,9 @@ def mixed(n: int, first_seed: int) -> pd.DataFrame:
                     "kind": recording.truth[r.feature], "self": is_self, "decision": r.decision,
                     "correct": r.decision == ("self" if is_self else "not self"),
                     "decided_at_s": r.decided_at_s, "n_commands": r.n_commands_at_decision,
-                    "joints_right": sum((j in truth) == (j in r.joints) for j in joint_names) if method == "betting" else np.nan,
-                    "joints_total": len(joint_names) if method == "betting" else np.nan,
+                    "joints_right": sum((j in truth) == (j in r.joints) for j in joint_names)
+                    if method in JOINT_METHODS else np.nan,
+                    "joints_total": len(joint_names) if method in JOINT_METHODS else np.nan,
                     "fit_s": seconds,
                 })
     return pd.DataFrame(rows)
@@ -86,7 +100,7 @@ def report_mixed(frame: pd.DataFrame) -> None:
     print("| test | schedule | self features | median s | quartiles s | missed | commands at decision (median) "
           "| accuracy | false self | s per recording |")
     print("|---|---|---|---|---|---|---|---|---|---|")
-    for method in METHODS:
+    for method in [m for m in METHODS if m in set(frame['method'])]:
         for family in (*FAMILIES, "all"):
             part = frame[(frame["method"] == method) & ((frame["family"] == family) | (family == "all"))]
             selves = part[part["self"]]
@@ -98,20 +112,24 @@ def report_mixed(frame: pd.DataFrame) -> None:
             n_commands = np.nanmedian(selves["n_commands"].to_numpy(dtype=float)) if times.size else np.nan
             print(f"| {method} | {family} | {len(selves)} | {q2:.1f} | {q1:.1f}-{q3:.1f} | {missed} | {n_commands:.0f} "
                   f"| {part['correct'].mean():.3f} | {false_self:.3f} | {per_run:.2f} |")
-    betting = frame[frame["method"] == "betting"]
-    selves = betting[betting["self"]]
-    print(f"\n(feature, joint) pairs right, self features: {selves['joints_right'].sum() / selves['joints_total'].sum():.3f} "
-          f"({int(selves['joints_total'].sum())} pairs); all features: "
-          f"{betting['joints_right'].sum() / betting['joints_total'].sum():.3f}")
+    for method in JOINT_METHODS:
+        betting = frame[frame["method"] == method]
+        if betting.empty:
+            continue
+        selves = betting[betting["self"]]
+        print(f"\n{method}: (feature, joint) pairs right, self features: "
+              f"{selves['joints_right'].sum() / selves['joints_total'].sum():.3f} "
+              f"({int(selves['joints_total'].sum())} pairs); all features: "
+              f"{betting['joints_right'].sum() / betting['joints_total'].sum():.3f}")
 
 
-def null(n: int, first_seed: int) -> None:
+def null(n: int, first_seed: int, methods=METHODS) -> None:
     rows = []
     started = time.perf_counter()
     for i in range(n):
         family = FAMILIES[i % 2]
         recording = recording_for(first_seed + i, family, with_self=False)
-        for method in METHODS:
+        for method in methods:
             detector = detector_for(method, recording, joints=False).fit(recording.commands, recording.tracks)
             final = any(r.decision == "self" for r in detector.results_)
             rows.append({"family": family, "method": method, "final": final, "stream": bool(detector.decided_at),
@@ -121,7 +139,7 @@ def null(n: int, first_seed: int) -> None:
           f"2 drifting; both schedule families), alpha {ALPHA}")
     print("| test | schedule | recordings | any false self | 95% interval | by the final test | by the stream |")
     print("|---|---|---|---|---|---|---|")
-    for method in METHODS:
+    for method in methods:
         for family in (*FAMILIES, "all"):
             part = frame[(frame["method"] == method) & ((frame["family"] == family) | (family == "all"))]
             count = int(part["any"].sum())
@@ -163,18 +181,24 @@ def main() -> None:
     parser.add_argument("--first-seed", type=int, default=40_000)
     parser.add_argument("--speed-only", action="store_true")
     parser.add_argument("--csv", default=None, help="write the per-feature rows of the mixed benchmark here")
+    parser.add_argument("--methods", default=",".join(METHODS), help="comma-separated subset of " + ", ".join(METHODS))
+    parser.add_argument("--no-speed", action="store_true", help="skip the 10-minute speed recording")
     args = parser.parse_args()
-    if args.speed_only or args.mixed:
+    methods = tuple(m for m in args.methods.split(",") if m)
+    unknown = sorted(set(methods) - set(METHODS))
+    if unknown:
+        parser.error(f"unknown --methods {unknown}; choose from {', '.join(METHODS)}")
+    if args.speed_only or (args.mixed and not args.no_speed):
         speed()
     if args.speed_only:
         return
     if args.mixed:
-        frame = mixed(args.mixed, args.first_seed)
+        frame = mixed(args.mixed, args.first_seed, methods)
         if args.csv:
             frame.to_csv(args.csv, index=False)
         report_mixed(frame)
     if args.null:
-        null(args.null, args.first_seed + 100_000)
+        null(args.null, args.first_seed + 100_000, methods)
 
 
 if __name__ == "__main__":

@@ -70,7 +70,59 @@ def test_commands_are_sent_on_frames_by_the_schedule(run):
     assert np.allclose(sent * run.fps, np.round(sent * run.fps), atol=1e-9)
     gaps = np.diff(sent)
     assert gaps.min() >= MIN_GAP_S - 1.0 / run.fps and gaps.max() <= MAX_GAP_S + 1.0 / run.fps
-    assert (run.commands.groupby("t").size() == 5).all()
+    per_command = run.commands.groupby("t").size()
+    assert per_command.between(1, 5).all()  # a random subset of the joints, never none
+    assert per_command.min() < 5  # (the default sets each joint with probability 0.6)
+
+
+def test_babbler_sets_a_random_subset_and_keeps_the_other_goals():
+    from thomas.sim.babbling import ROBOT_BABBLE_HIGH, ROBOT_BABBLE_LOW, ROBOT_JOINT_PROBABILITY, Babbler
+    from thomas.sim.world import JOINTS
+
+    times = draw_command_times(4000.0, np.random.default_rng(2))
+    start = 0.5 * (ROBOT_BABBLE_LOW + ROBOT_BABBLE_HIGH)
+    robot = Babbler(times, ROBOT_BABBLE_LOW, ROBOT_BABBLE_HIGH, np.random.default_rng(3), start,
+                    joint_probability=ROBOT_JOINT_PROBABILITY)
+    previous = robot.move.goal.copy()
+    set_counts = np.zeros(len(JOINTS))
+    sizes = []
+    for t in times:
+        rows = robot.update(t)
+        names = [joint for _, joint, _ in rows]
+        chosen = np.array([j in names for j in JOINTS])
+        assert chosen.any()
+        goal = robot.move.goal
+        np.testing.assert_array_equal(goal[~chosen], previous[~chosen])  # unset joints keep their goal
+        np.testing.assert_allclose([target for _, _, target in rows], goal[chosen])
+        set_counts += chosen
+        sizes.append(chosen.sum())
+        previous = goal.copy()
+    # each joint: Bernoulli(0.6) conditioned on "not all five unset" (the empty draw sets one of five)
+    p_all_unset = (1 - ROBOT_JOINT_PROBABILITY) ** len(JOINTS)
+    expected = ROBOT_JOINT_PROBABILITY + p_all_unset / len(JOINTS)
+    for count in set_counts:
+        assert stats.binomtest(int(count), len(times), expected).pvalue > 0.001
+    # joints are set independently of each other: subset sizes ~ Binomial(5, 0.6), 0 -> 1
+    observed = np.bincount(sizes, minlength=6)[1:]
+    probability = stats.binom.pmf(np.arange(1, 6), len(JOINTS), ROBOT_JOINT_PROBABILITY)
+    probability[0] += p_all_unset
+    assert stats.chisquare(observed, probability * len(times)).pvalue > 0.001
+    with pytest.raises(ValueError, match="joint_probability"):
+        Babbler(times, ROBOT_BABBLE_LOW, ROBOT_BABBLE_HIGH, np.random.default_rng(3), start, joint_probability=0.0)
+
+
+def test_babbler_with_all_joints_draws_as_before():
+    from thomas.sim.babbling import ROBOT_BABBLE_HIGH, ROBOT_BABBLE_LOW, Babbler
+    from thomas.sim.world import JOINTS
+
+    times = draw_command_times(30.0, np.random.default_rng(2))
+    start = 0.5 * (ROBOT_BABBLE_LOW + ROBOT_BABBLE_HIGH)
+    robot = Babbler(times, ROBOT_BABBLE_LOW, ROBOT_BABBLE_HIGH, np.random.default_rng(3), start, joint_probability=1.0)
+    plain = np.random.default_rng(3)  # the targets alone: one uniform draw per command
+    for t in times:
+        rows = robot.update(t)
+        assert [joint for _, joint, _ in rows] == list(JOINTS)
+        np.testing.assert_array_equal([target for _, _, target in rows], plain.uniform(ROBOT_BABBLE_LOW, ROBOT_BABBLE_HIGH))
 
 
 def test_same_seed_same_recording_and_csv(run, tmp_path):

@@ -33,6 +33,7 @@ from thomas.sim.babbling import (
     MAX_GAP_S,
     MIN_GAP_S,
     ROBOT_BABBLE_HIGH,
+    ROBOT_JOINT_PROBABILITY,
     ROBOT_BABBLE_LOW,
     Babbler,
     draw_command_times,
@@ -107,13 +108,15 @@ def redraw_command_times(duration_s: float, rng: np.random.Generator | int, *, m
 
 def record_babbling(duration_s: float = 60.0, fps: float = 30.0, seed: int = 0, *, tracking: str = "image",
                     mcap_path: str | os.PathLike | None = None, progress: bool = False,
-                    min_gap_s: float = MIN_GAP_S, max_gap_s: float = MAX_GAP_S) -> BabblingRun:
+                    min_gap_s: float = MIN_GAP_S, max_gap_s: float = MAX_GAP_S,
+                    joint_probability: float = ROBOT_JOINT_PROBABILITY) -> BabblingRun:
     """Record ``duration_s`` seconds of motor babbling by stepping ``thomas/MotorBabbling-v0``.
 
     The robot babbles as an agent of the env: at frame time ``t`` it issues the commands of
-    its schedule due by ``t`` (new targets drawn uniformly from its babbling box, sent as the
-    env's normalised action); the env moves both arms and films.  Commands are logged at the
-    frame time they were sent.  Frame ``k`` is the observation after ``k`` steps, at
+    its schedule due by ``t`` (new targets drawn uniformly from its babbling box for a random
+    subset of its joints, sent as the env's normalised action); the env moves both arms and
+    films.  Commands are logged at the frame time they were sent, one row per joint the command
+    set (the joints it left alone keep their targets and get no row).  Frame ``k`` is the observation after ``k`` steps, at
     ``t = k / fps``.
 
     Parameters
@@ -134,6 +137,12 @@ def record_babbling(duration_s: float = 60.0, fps: float = 30.0, seed: int = 0, 
         Show a rich progress bar.
     min_gap_s, max_gap_s : float
         The robot's babbling schedule (see :func:`thomas.sim.babbling.draw_command_times`).
+    joint_probability : float
+        Each command sets each joint with this probability (at least one joint;
+        :class:`thomas.sim.babbling.Babbler`); default
+        :data:`~thomas.sim.babbling.ROBOT_JOINT_PROBABILITY` = 0.6, so that which joints move a
+        marker is identifiable from timing; 1.0 = all five joints at every command (the
+        recordings of earlier versions).
 
     Returns
     -------
@@ -159,7 +168,8 @@ def record_babbling(duration_s: float = 60.0, fps: float = 30.0, seed: int = 0, 
     robot_start = 0.5 * (ROBOT_BABBLE_LOW + ROBOT_BABBLE_HIGH)
     robot = Babbler(draw_command_times(duration_s, np.random.default_rng(schedule_seq), min_gap_s=min_gap_s,
                                        max_gap_s=max_gap_s),
-                    ROBOT_BABBLE_LOW, ROBOT_BABBLE_HIGH, np.random.default_rng(target_seq), robot_start)
+                    ROBOT_BABBLE_LOW, ROBOT_BABBLE_HIGH, np.random.default_rng(target_seq), robot_start,
+                    joint_probability=joint_probability)
     action = babbling.action_for_targets(robot_start)
 
     command_rows: list[tuple[float, str, float]] = []
@@ -183,11 +193,12 @@ def record_babbling(duration_s: float = 60.0, fps: float = 30.0, seed: int = 0, 
             t_frame = frame / fps
             if frame > 0:
                 t_sent = (frame - 1) / fps
-                if robot.update(t_sent):
+                sent = robot.update(t_sent)
+                if sent:
                     action = babbling.action_for_targets(robot.move.goal)
                 obs, _, _, _, info = env.step(action)
                 if info["command"] is not None:
-                    issued = [(t_sent, joint, float(target)) for joint, target in zip(JOINTS, info["command"])]
+                    issued = [(t_sent, joint, float(target)) for _, joint, target in sent]
                     command_rows.extend(issued)
                     if recorder is not None:
                         for row in issued:

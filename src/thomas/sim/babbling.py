@@ -2,12 +2,14 @@
 
 A *schedule* is a renewal process: the gaps between successive commands are drawn
 independently and uniformly from ``[min_gap_s, max_gap_s]`` (the first command comes one
-gap after t = 0).  At each command the arm gets new targets for all five joints, drawn
-uniformly from its babbling box, and the controller moves there along a minimum-jerk
+gap after t = 0).  At each command the arm gets new targets for a random subset of its
+joints (each joint independently with probability ``joint_probability``, at least one; 1 = all
+five), drawn uniformly from its babbling box, the other joints keeping their targets, and the
+controller moves there along a minimum-jerk
 trajectory lasting :data:`MOVE_DURATION_S` (shorter than the smallest gap), then holds
-still.  So every marker on the arm moves during the first ~0.6 s after each command and is
-still afterwards: the time-locked structure that gives I(M; D) > 0 for the robot's own
-markers.  The second arm babbles the same way on its own, independent schedule.
+still.  So every marker carried by a joint the command set moves during the first ~0.6 s after
+it and is still afterwards: the time-locked structure that gives I(M; D) > 0 for the robot's own
+markers.  The second arm babbles the same way on its own, independent schedule (all joints).
 """
 
 from __future__ import annotations
@@ -18,6 +20,11 @@ from thomas.sim.world import JOINTS
 
 #: Default schedule: command gaps uniform in [MIN_GAP_S, MAX_GAP_S] (s).
 MIN_GAP_S, MAX_GAP_S = 0.8, 2.5
+#: Probability that a robot's babbling command sets a given joint (each joint independently; at
+#: least one per command). Below 1 the timing of a marker's motion tells which joints carry it:
+#: with all five joints in every command only the sizes of the target changes can (see
+#: docs/selfdetect.md, which joints).
+ROBOT_JOINT_PROBABILITY = 0.6
 #: Duration of a commanded move (s); must stay below MIN_GAP_S for the arm to come to rest.
 MOVE_DURATION_S = 0.6
 #: Babbling boxes (rad), JOINTS order, chosen to keep the markers in the eye_wide view.
@@ -84,24 +91,40 @@ class Babbler:
         Draws the targets.
     start : ndarray, shape (5,)
         Configuration at t = 0 (rad).
+    joint_probability : float
+        Each command sets each joint with this probability, independently of the others and of
+        the targets (at least one joint: a command that drew none sets one picked uniformly);
+        the others keep their goal.  1 (default): all five joints, and no draws beyond the
+        targets (the recordings of earlier versions).
     """
 
     def __init__(self, command_times: np.ndarray, low: np.ndarray, high: np.ndarray,
-                 rng: np.random.Generator, start: np.ndarray) -> None:
+                 rng: np.random.Generator, start: np.ndarray, *, joint_probability: float = 1.0) -> None:
+        if not 0.0 < joint_probability <= 1.0:
+            raise ValueError(f"joint_probability must be in (0, 1], got {joint_probability}")
         self.command_times = np.asarray(command_times, float)
         self.low, self.high = np.asarray(low, float), np.asarray(high, float)
+        self.joint_probability = float(joint_probability)
         self.rng = rng
         self.move = MinJerkMove(start, start, 0.0)
         self.next_index = 0
 
     def update(self, t_s: float) -> list[tuple[float, str, float]]:
-        """Issue the commands due by ``t_s``; return them as (t, joint, target) rows."""
+        """Issue the commands due by ``t_s``; return them as (t, joint, target) rows (set joints only)."""
         issued = []
         while self.next_index < len(self.command_times) and self.command_times[self.next_index] <= t_s:
             t_command = float(self.command_times[self.next_index])
-            goal = self.rng.uniform(self.low, self.high)
+            drawn = self.rng.uniform(self.low, self.high)
+            if self.joint_probability < 1.0:
+                chosen = self.rng.random(len(JOINTS)) < self.joint_probability
+                if not chosen.any():
+                    chosen[self.rng.integers(len(JOINTS))] = True
+            else:
+                chosen = np.ones(len(JOINTS), dtype=bool)
+            goal = np.where(chosen, drawn, self.move.goal)
             self.move = MinJerkMove(self.move(t_command), goal, t_command)
-            issued.extend((t_command, joint, float(target)) for joint, target in zip(JOINTS, goal))
+            issued.extend((t_command, joint, float(target))
+                          for joint, target, set_ in zip(JOINTS, goal, chosen) if set_)
             self.next_index += 1
         return issued
 
