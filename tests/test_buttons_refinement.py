@@ -8,7 +8,12 @@ import pytest
 from scipy import stats
 
 from thomas.buttons import ButtonLearner, ButtonsConfig, run_buttons
-from thomas.buttons.refinement import REFINE_STD_FRACTION, elite_positions, refine_behaviours
+from thomas.buttons.refinement import (
+    DEFAULT_N_REFINED_CANDIDATES,
+    REFINE_STD_FRACTION,
+    elite_positions,
+    refine_behaviours,
+)
 from thomas.exploration import make_strategy
 
 HEIGHT, WIDTH = 120, 160
@@ -72,7 +77,8 @@ def test_refinement_rejects_bad_input(kwargs, message):
 def _trained_learner(seed: int) -> ButtonLearner:
     """A learner after 60 synthetic presses: affine landing map, one rectangular button."""
     config = ButtonsConfig(n_pushes=1, seed=seed, n_candidates=40, checkpoints=(), n_eval_pushes=0,
-                           novel_panel_seeds=(1,), push_depth=None, landing="distribution")
+                           novel_panel_seeds=(1,), push_depth=None, landing="distribution",
+                           n_refined_candidates=0)
     rng = np.random.default_rng(seed)
     n_patches = (HEIGHT // 10) * (WIDTH // 10)
     features = rng.normal(size=(n_patches, 6))
@@ -146,6 +152,7 @@ def test_refined_runs_are_reproducible_and_differ_from_unrefined():
 @pytest.mark.parametrize(("overrides", "message"),
                          [({"n_refined_candidates": -1}, "n_refined_candidates must be an integer >= 0"),
                           ({"n_refined_candidates": 1.5}, "n_refined_candidates must be an integer >= 0"),
+                          ({"n_refined_candidates": True}, "n_refined_candidates must be an integer >= 0"),
                           ({"n_refined_candidates": 5, "landing": "point"}, "needs landing='distribution'")])
 def test_config_rejects_bad_refinement(overrides, message):
     with pytest.raises(ValueError, match=message):
@@ -166,3 +173,10 @@ def test_cli_rejects_bad_refine_with_exit_2_and_writes_nothing(tmp_path):
         assert message in result.output
         assert len(result.output.strip().splitlines()) == 1
         assert not out.exists()
+
+
+def test_default_refines_landing_aware_decisions_only():
+    assert ButtonsConfig().refined_candidates == DEFAULT_N_REFINED_CANDIDATES == 100
+    assert ButtonsConfig(landing="point").refined_candidates == 0
+    assert ButtonsConfig(n_refined_candidates=0).refined_candidates == 0
+    assert ButtonsConfig(landing="point", n_refined_candidates=0).refined_candidates == 0

@@ -11,6 +11,7 @@ from thomas.exploration.uncertainty_then_exploit import (
     DEFAULT_SWITCH_PATIENCE,
     DEFAULT_SWITCH_THRESHOLD_BITS,
 )
+from thomas.buttons.refinement import DEFAULT_N_REFINED_CANDIDATES
 from thomas.learning.memory import DEFAULT_SMOOTHING, check_smoothing
 
 __all__ = [
@@ -101,10 +102,12 @@ class ButtonsConfig:
         scaled by |S|) stays below this (>= 0).
     switch_patience : int
         ``uncertainty_then_exploit``: consecutive decisions below the threshold (>= 1).
-    n_refined_candidates : int
+    n_refined_candidates : int or None
         N >= 0 candidates drawn around the best-scoring ones of each landing-aware decision
-        (:mod:`thomas.buttons.refinement`; training and evaluation decisions alike); 0 (default)
-        draws none. Needs ``landing="distribution"``.
+        (:mod:`thomas.buttons.refinement`; training and evaluation decisions alike); 0 draws none.
+        None (default): :data:`~thomas.buttons.refinement.DEFAULT_N_REFINED_CANDIDATES` with
+        ``landing="distribution"``, 0 with ``"point"`` (:attr:`refined_candidates` is the value
+        used). N > 0 needs ``landing="distribution"``.
     """
 
     strategy: str = DEFAULT_STRATEGY
@@ -121,7 +124,7 @@ class ButtonsConfig:
     exploit_criterion: str = "seed"
     switch_threshold_bits: float = DEFAULT_SWITCH_THRESHOLD_BITS
     switch_patience: int = DEFAULT_SWITCH_PATIENCE
-    n_refined_candidates: int = 0
+    n_refined_candidates: int | None = None
 
     def __post_init__(self) -> None:
         if self.push_depth is not None and not np.isfinite(self.push_depth):
@@ -147,9 +150,10 @@ class ButtonsConfig:
             raise ValueError(f"switch_threshold_bits must be >= 0; got {self.switch_threshold_bits!r}")
         if int(self.switch_patience) != self.switch_patience or self.switch_patience < 1:
             raise ValueError(f"switch_patience must be a positive integer; got {self.switch_patience!r}")
-        if int(self.n_refined_candidates) != self.n_refined_candidates or self.n_refined_candidates < 0:
-            raise ValueError(f"n_refined_candidates must be an integer >= 0; got {self.n_refined_candidates!r}")
-        if self.n_refined_candidates > 0 and self.landing != "distribution":
+        refined = self.n_refined_candidates
+        if refined is not None and (isinstance(refined, bool) or int(refined) != refined or refined < 0):
+            raise ValueError(f"n_refined_candidates must be an integer >= 0 or None; got {refined!r}")
+        if refined is not None and refined > 0 and self.landing != "distribution":
             raise ValueError("n_refined_candidates > 0 needs landing='distribution' (it refines "
                              f"landing-aware decisions); got landing={self.landing!r}")
         if any(int(c) != c or c < 0 for c in self.checkpoints):
@@ -161,6 +165,13 @@ class ButtonsConfig:
             )
         object.__setattr__(self, "checkpoints", tuple(sorted({int(c) for c in self.checkpoints})))
         object.__setattr__(self, "novel_panel_seeds", tuple(int(s) for s in self.novel_panel_seeds))
+
+    @property
+    def refined_candidates(self) -> int:
+        """N, the refined candidates per landing-aware decision actually used (see the field)."""
+        if self.n_refined_candidates is None:
+            return DEFAULT_N_REFINED_CANDIDATES if self.landing == "distribution" else 0
+        return int(self.n_refined_candidates)
 
     @property
     def active_checkpoints(self) -> tuple[int, ...]:

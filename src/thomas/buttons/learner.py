@@ -162,7 +162,7 @@ class ButtonLearner:
         index = np.flatnonzero(inside)
         if self.config.landing == "distribution" and strategy.ranks_candidates:
             n_drawn = n_candidates
-            if self.config.n_refined_candidates > 0:
+            if self.config.refined_candidates > 0:
                 behaviours, predicted, std, std_px, index = self._refine(
                     strategy, rng, behaviours, index, predicted, std, std_px)
             return self._landing_decision(strategy, rng, behaviours, index, predicted, std, std_px,
@@ -205,7 +205,7 @@ class ButtonLearner:
         the K + N behaviours with their predictions and the positions of those inside the image."""
         landing, candidates = self._landing_candidates(predicted[index], std[index])
         elites = index[elite_positions(strategy.behaviour_scores(candidates, landing))]
-        new = refine_behaviours(behaviours[elites], self.config.n_refined_candidates,
+        new = refine_behaviours(behaviours[elites], self.config.refined_candidates,
                                 self.action_low, self.action_high, self.free, rng)
         new_predicted, new_std = self.forward_model.predict(new[:, self.free], return_confidence=True)
         behaviours = np.vstack([behaviours, new])

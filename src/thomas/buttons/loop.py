@@ -232,6 +232,7 @@ def run_buttons(
         "final_landing_in_chosen_rate": final.get("landing_in_chosen_rate"),
         "final_h_m_given_v_bits": final.get("h_m_given_v_bits"),
         "switch_push": switch_push,
+        "refined_candidates": config.refined_candidates,
         "train_buzzer_rate": float(pushes.loc[pushes.phase == "train", "buzzer_detected"].mean()),
         "n_unseen_presses": int((pushes.loc[pushes.phase == "train", "observed_x"].isna()).sum()),
     }

@@ -1,4 +1,4 @@
-r"""Local refinement of the candidate behaviours (issue 10, item 3; an option, off by default).
+r"""Local refinement of the candidate behaviours (issue 10, item 3).
 
 The K candidates of a push are drawn uniformly from the whole action box, so few of them aim at
 the centre of any one patch: with K = 200 over a box whose width maps to ~200 pixels, the best
@@ -11,7 +11,9 @@ box's width along each free component, clipped to the box. A mixture around the 
 rather than one Gaussian fitted to them, because the elites often aim at different buttons and
 their mean would lie between them.
 
-The decision is then taken over all K + N candidates, so (for a strategy whose behaviour scores
+The default is N = :data:`DEFAULT_N_REFINED_CANDIDATES` with landing distributions (chosen on
+development seeds; ``n_refined_candidates=0`` turns it off). The decision is then taken over all
+K + N candidates, so (for a strategy whose behaviour scores
 do not depend on the other candidates, such as exploitation) the chosen behaviour scores at least
 as well as without refinement. All draws come from the decision's generator: a fixed seed gives a
 fixed run.
@@ -21,7 +23,14 @@ from __future__ import annotations
 
 import numpy as np
 
-__all__ = ["refine_behaviours", "elite_positions", "REFINE_ELITES", "REFINE_STD_FRACTION"]
+__all__ = ["refine_behaviours", "elite_positions", "REFINE_ELITES", "REFINE_STD_FRACTION",
+           "DEFAULT_N_REFINED_CANDIDATES"]
+
+DEFAULT_N_REFINED_CANDIDATES = 100
+"""N by default (with landing distributions). On development seeds and panels 107-116 (docs/buttons.md)
+N = 100 against none raised the evaluation pushes landing in the chosen patch at 150 pushes from
+82 % to 88 % (paired +6.4 points, Wilcoxon p = 0.016) and exploitation success from 98 % to 100 %,
+with the same board AUC."""
 
 REFINE_ELITES = 5
 """How many of the best-scoring candidates the new ones are drawn around."""
