@@ -458,7 +458,9 @@ def buttons(
     switch_patience: int = typer.Option(
         None, "--switch-patience", help="uncertainty_then_exploit: decisions below the threshold (>= 1)."),
     refine: int = typer.Option(
-        0, "--refine", help="Candidates drawn around the best-scoring ones per decision (>= 0; landing distribution)."),
+        None, "--refine",
+        help="Candidates drawn around the best-scoring ones per decision (>= 0; default 100 with "
+             "--landing distribution, 0 with point)."),
 ) -> None:
     """Learn to detect and press doorbell buttons (seed Figs. 5-8); writes Parquet + figures."""
     from pathlib import Path
@@ -493,9 +495,9 @@ def buttons(
     _check_number("--switch-threshold", switch_threshold, at_least=0.0)
     if switch_patience is not None and switch_patience < 1:
         raise InputError(f"--switch-patience must be at least 1; got {switch_patience}")
-    if refine < 0 or refine > MAX_CANDIDATES:
+    if refine is not None and (refine < 0 or refine > MAX_CANDIDATES):
         raise InputError(f"--refine must be in 0 .. {MAX_CANDIDATES}; got {refine}")
-    if refine > 0 and landing != "distribution":
+    if refine is not None and refine > 0 and landing != "distribution":
         raise InputError(f"--refine needs --landing distribution (it refines landing-aware decisions); "
                          f"got --landing {landing}")
     switch_threshold = DEFAULT_SWITCH_THRESHOLD_BITS if switch_threshold is None else switch_threshold
