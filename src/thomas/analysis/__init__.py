@@ -13,7 +13,9 @@ Across runs:
 
 - :mod:`~thomas.analysis.bimodality` -- dip test at fixed steps, jittered, BH-corrected;
 - :mod:`~thomas.analysis.catastrophe` -- onset distribution and Gilmore's catastrophe flags;
-- :mod:`~thomas.analysis.study` -- all of it for a sweep, coincidence across metrics, report.
+- :mod:`~thomas.analysis.study` -- all of it for a sweep, coincidence across metrics, report;
+- :mod:`~thomas.analysis.precedence` -- half-change times per run and their paired lag (which
+  measure changes first, in every run, without needing a detected transition).
 
 Data and figures: :mod:`~thomas.analysis.curves` (the ``run, step, value`` table),
 :mod:`~thomas.analysis.generators` (synthetic curves with ground truth),

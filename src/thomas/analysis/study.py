@@ -34,14 +34,14 @@ from thomas.io.atomic import write_csv_atomic, write_parquet_atomic, write_text_
 from thomas.io.markdown import markdown_table
 
 __all__ = ["PhaseStudy", "load_sweep_results", "sweep_curves", "analyse_sweep", "coincidence",
-           "write_study"]
+           "paired_lag", "write_study"]
 
 RESULTS_FILE = "results.parquet"
 BOOTSTRAP_REPLICATES = 2000
 MIN_PAIRS = 5
+"""Seeds with a transition in both metrics needed for a coincidence test."""
 STUDY_PANELS = 7
 """Runs drawn per figure of a study (plus the onset histogram)."""
-"""Seeds with a transition in both metrics needed for a coincidence test."""
 
 
 @dataclass
@@ -137,12 +137,36 @@ def coincidence(first: list, second: list, *, seed=None) -> dict:
              if a.transition and a.run in by_run and by_run[a.run].transition]
     n_first = sum(a.transition for a in first)
     n_second = sum(b.transition for b in second)
-    out = {"n_both": len(pairs), "n_first_only": n_first - len(pairs),
-           "n_second_only": n_second - len(pairs), "median_lag": None, "lag_ci": None,
-           "wilcoxon_p": None, "spearman_rho": None, "spearman_p": None}
-    if len(pairs) < MIN_PAIRS:
+    a, b = np.array(pairs, dtype=np.float64).reshape(-1, 2).T
+    statistics = paired_lag(a, b, rng)
+    return {"n_both": statistics.pop("n_both"), "n_first_only": n_first - len(pairs),
+            "n_second_only": n_second - len(pairs), **statistics}
+
+
+def paired_lag(first, second, rng: np.random.Generator) -> dict:
+    """Median of ``second - first`` over runs, with its bootstrap CI and two tests.
+
+    Parameters
+    ----------
+    first, second : array_like, shape (n,)
+        Times of two events in the same ``n`` runs (steps).
+    rng : numpy.random.Generator
+        For the bootstrap (:data:`BOOTSTRAP_REPLICATES` resamples of the runs).
+
+    Returns
+    -------
+    dict
+        ``n_both`` (= n), ``median_lag``, ``lag_ci`` (percentile 95 %), ``wilcoxon_p`` (two-sided
+        signed-rank test of a zero median lag; 1.0 if every lag is 0), ``spearman_rho`` and
+        ``spearman_p`` (association of the two times across runs); all but ``n_both`` are None
+        with fewer than :data:`MIN_PAIRS` runs.
+    """
+    a = np.asarray(first, dtype=np.float64)
+    b = np.asarray(second, dtype=np.float64)
+    out = {"n_both": len(a), "median_lag": None, "lag_ci": None, "wilcoxon_p": None,
+           "spearman_rho": None, "spearman_p": None}
+    if len(a) < MIN_PAIRS:
         return out
-    a, b = np.array(pairs).T
     lag = b - a
     boot = np.median(rng.choice(lag, (BOOTSTRAP_REPLICATES, len(lag))), axis=1)
     rho, p_rho = spearmanr(a, b)
