@@ -156,9 +156,19 @@ def load_runs(out: Path) -> pd.DataFrame:
     return pd.DataFrame(rows)
 
 
+def matched_baseline(strategy: str, baseline: str, labels) -> str:
+    """The baseline run with the same ``ButtonsConfig`` overrides as ``strategy`` if there is one
+    (``x:n_refined_candidates=100`` is paired with ``random:n_refined_candidates=100``), else the
+    plain baseline."""
+    _, _, overrides = strategy.partition(":")
+    matched = f"{baseline}:{overrides}" if overrides else baseline
+    return matched if matched in set(labels) and matched != strategy else baseline
+
+
 def _paired(frame: pd.DataFrame, strategy: str, column: str, baseline: str = BASELINE_STRATEGY) -> str:
     if column not in frame:
         return "--"
+    baseline = matched_baseline(strategy, baseline, frame.strategy)
     paired = frame.pivot_table(index="seed", columns="strategy", values=column)
     if not {strategy, baseline} <= set(paired.columns):
         return "--"
@@ -203,9 +213,10 @@ def tabulate(out: Path) -> str:
         if baseline not in set(frame.strategy):
             continue
         header = ["strategy"] + [f"{m} @{c} - {baseline}" for m, c in PAIRED]
-        lines += [f"Paired differences against {baseline} (same seed), mean [95 % CI], Wilcoxon signed-rank p:",
+        lines += [f"Paired differences against {baseline} (same seed; against {baseline} with the same "
+                  "settings where such runs exist), mean [95 % CI], Wilcoxon signed-rank p:",
                   "", "| " + " | ".join(header) + " |", "|" + "---|" * len(header)]
-        for strategy in sorted(set(frame.strategy) - {baseline}):
+        for strategy in sorted(s for s in set(frame.strategy) if s.partition(":")[0] != baseline):
             lines.append("| " + " | ".join([strategy] + [_paired(frame, strategy, f"{m}_{c}", baseline)
                                                        for m, c in PAIRED]) + " |")
         lines.append("")
