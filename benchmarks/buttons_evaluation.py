@@ -259,17 +259,32 @@ def diagnose(out: Path) -> str:
     scores of that panel are saved in ``images.npz``; the other novel panels' are not)."""
     from thomas.buttons import load_novel_panels
 
+    from thomas.learning.memory import OUTCOME_BUZZER
+    from thomas.learning.visual_model import VisualModel
+
     frame = load_runs(out)
     folders = {(json.loads((f / "summary.json").read_text()).get("label"), f) for f in
                sorted((out / "runs").glob("*-seed*")) if (f / "summary.json").exists()}
     panels = {p.panel_seed: p for p in load_novel_panels(sorted(set(frame.panel)))}
     rows = []
-    novel = None
+    novel = novel_all = None
+    ceilings = {}
     for label, folder in sorted(folders, key=lambda item: str(item[1])):
         summary = json.loads((folder / "summary.json").read_text())
         if novel is None:
-            novel = load_novel_panels([summary["config_novel_panel_seeds"][0]])[0]
+            novel_all = load_novel_panels(summary["config_novel_panel_seeds"])
+            novel = novel_all[0]
         panel = panels[summary["config_panel_seed"]]
+        if panel.panel_seed not in ceilings:
+            # the visual model trained on every board patch of the training panel with its true
+            # label (as if every patch had been pressed and labelled right): what the features
+            # and the classifier allow, whatever the exploration
+            model = VisualModel(random_state=0).fit(panel.features[panel.on_board],
+                                                    panel.functional[panel.on_board].astype(int))
+            column = int(np.flatnonzero(model.classes_ == OUTCOME_BUZZER)[0])
+            ceilings[panel.panel_seed] = float(np.mean([
+                _auc(model.predict_proba(n.features)[:, column], n.functional & n.on_board,
+                     n.on_board & ~n.functional) for n in novel_all]))
         pushes = pd.read_parquet(folder / "pushes.parquet")
         train = pushes[pushes.phase == "train"]
         categories = [_press_category(int(p), panel) for p in train.observed_patch]
@@ -288,6 +303,10 @@ def diagnose(out: Path) -> str:
         row["novel AUC caps vs housing"] = _auc(scores, caps, housing)
         row["novel AUC board"] = _auc(scores, caps, novel.on_board & ~caps)
         row["novel housing share of board negatives"] = housing.sum() / (novel.on_board & ~caps).sum()
+        row["AUC board @final, all novel panels"] = frame.loc[
+            (frame.strategy == label) & (frame.seed == summary["config_seed"]),
+            f"auc_board_{summary['final_training_pushes']}"].iloc[0]
+        row["ceiling AUC board, all novel panels"] = ceilings[panel.panel_seed]
         rows.append(row)
     table = pd.DataFrame(rows)
     table.to_csv(out / "diagnosis.csv", index=False)
