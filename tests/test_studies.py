@@ -60,7 +60,8 @@ def test_buttons_curve_is_a_trailing_mean_of_the_pushes():
 @pytest.mark.parametrize("function, config, message", [
     (selfdetect_evidence, {"durations": 5.0}, "unknown config key.*durations.*valid: .*duration_s"),
     (buttons_curve, {"pushes": 10}, "unknown config key.*pushes.*valid: .*n_pushes"),
-    (buttons_curve, {"window": 0}, r"window must be in \[1, n_pushes\]; got 0"),
+    (buttons_curve, {"window": 0}, r"window must be an integer > 0; got 0"),
+    (buttons_curve, {"window": 200}, r"window must be in \[1, n_pushes\]; got 200"),
 ])
 def test_bad_config_raises(function, config, message):
     with pytest.raises(InputError, match=message):
@@ -86,3 +87,67 @@ def test_buttons_curve_carries_every_checkpoint_measure_of_the_same_run():
     # training curves are those of the run without checkpoints (evaluation pushes change nothing)
     plain = buttons_curve({k: v for k, v in config.items() if k not in ("checkpoint_every", "eval_pushes")}, seed=3)
     np.testing.assert_array_equal(table["buzzer_rate"], plain["buzzer_rate"])
+
+
+@pytest.mark.parametrize("experiment, config, message", [
+    ("buttons_curve", {"strategy": "nope"}, "unknown exploration strategy 'nope'"),
+    ("buttons_curve", {"n_pushes": "ten"}, "n_pushes must be a number; got 'ten'"),
+    ("buttons_curve", {"checkpoint_every": -5}, "checkpoint_every must be an integer >= 0"),
+    ("buttons_curve", {"eval_pushes": 2.5}, "eval_pushes must be an integer >= 0"),
+    ("buttons_curve", {"novel_panel_seeds": 1001}, "novel_panel_seeds must be a list of integers"),
+    ("buttons_curve", {"smoothing": -1.0}, "smoothing"),
+    ("selfdetect_evidence", {"fps": 0}, "fps must be a finite number > 0"),
+    ("selfdetect_evidence", {"n_points": 1.5}, "n_points must be an integer > 0"),
+])
+def test_bad_sweep_configs_are_exit_2_before_any_run(tmp_path, experiment, config, message):
+    """Every config of a --grid is checked before work: nothing is run or written."""
+    from typer.testing import CliRunner
+
+    from thomas.cli import app
+
+    (key, value), = config.items()
+    good = {"buttons_curve": "n_pushes=50", "selfdetect_evidence": "duration_s=5"}[experiment]
+    bad = value if isinstance(value, str) else repr(value)
+    out = tmp_path / "never"
+    result = CliRunner().invoke(app, ["sweep", "run", experiment, "--out", str(out), "--seeds", "1",
+                                      "--set", good, "--set", f"{key}={bad}"])
+    assert result.exit_code == 2, result.output
+    assert message in result.output and "--grid/--set" in result.output
+    assert not out.exists()
+    with pytest.raises(InputError, match=message.replace("(", r"\(")):
+        sweep.check_configs(experiment, [config])
+
+
+def test_good_sweep_configs_pass_the_check():
+    sweep.check_configs("buttons_curve", [{"n_pushes": 100, "window": 1, "checkpoint_every": 5,
+                                           "eval_pushes": 10, "novel_panel_seeds": [1001],
+                                           "strategy": "random"}])
+    sweep.check_configs("selfdetect_evidence", [{"duration_s": 20.0, "n_points": 4}])
+
+
+@pytest.mark.ray
+@pytest.mark.slow  # ~18 s, most of it starting ray
+def test_ray_engine_runs_the_h2_sweep_like_the_local_pool(tmp_path):
+    """A tiny buttons_curve sweep with checkpoint measures: the ray engine records what the local
+    pool records (same experiment, config ids, values)."""
+    import shutil
+    import tempfile
+    from pathlib import Path
+
+    import pandas as pd
+
+    pytest.importorskip("ray")
+    spec = sweep.SweepSpec.grid("buttons_curve", base={"n_pushes": 8, "window": 1, "checkpoint_every": 4,
+                                                        "eval_pushes": 1},
+                                grid={"strategy": ["random", "uncertainty_reduction"]}, seeds=[0])
+    short = Path(tempfile.mkdtemp(prefix="thb", dir="/tmp"))  # Unix sockets: paths < 108 bytes
+    try:
+        on_ray = sweep.run_sweep(spec, short / "r", engine="ray", workers=1)
+        local = sweep.run_sweep(spec, tmp_path / "l", workers=1)
+        assert on_ray.complete and local.complete
+        ray_table = pd.read_parquet(on_ray.results_path)
+        pd.testing.assert_frame_equal(ray_table, pd.read_parquet(local.results_path))
+        assert set(ray_table["config.strategy"]) == {"random", "uncertainty_reduction"}
+        assert ray_table["success_rate"].notna().sum() == 2 * 2  # checkpoints 4 and 8, two configs
+    finally:
+        shutil.rmtree(short)

@@ -71,7 +71,37 @@ def _options(config: dict, defaults: dict, allowed: set[str], experiment: str) -
     return {**defaults, **config}
 
 
-@register_experiment("selfdetect_evidence")
+def _number(options: dict, key: str, experiment: str, *, integer: bool = False, low: float = 0.0,
+            low_open: bool = True) -> float:
+    """``options[key]`` as a finite number above ``low`` (an integer if asked), else InputError."""
+    value = options[key]
+    try:
+        number = float(value)
+    except (TypeError, ValueError):
+        raise InputError(f"{experiment}: {key} must be a number; got {value!r}", option=key) from None
+    bad = not np.isfinite(number) or (number <= low if low_open else number < low)
+    if bad or (integer and number != int(number)):
+        kind = "an integer" if integer else "a finite number"
+        relation = ">" if low_open else ">="
+        raise InputError(f"{experiment}: {key} must be {kind} {relation} {low:g}; got {value!r}",
+                         option=key)
+    return int(number) if integer else number
+
+
+def _selfdetect_settings(config: dict) -> dict:
+    options = _options(config, SELFDETECT_DEFAULTS, set(), "selfdetect_evidence")
+    for key in ("duration_s", "fps"):
+        options[key] = _number(options, key, "selfdetect_evidence")
+    options["n_points"] = _number(options, "n_points", "selfdetect_evidence", integer=True)
+    return options
+
+
+def check_selfdetect_evidence(config: dict) -> None:
+    """Refuse a config ``selfdetect_evidence`` cannot run (before a sweep starts)."""
+    _selfdetect_settings(config)
+
+
+@register_experiment("selfdetect_evidence", check=check_selfdetect_evidence)
 def selfdetect_evidence(config: dict, seed: int) -> pd.DataFrame:
     """Self-detection evidence over time, averaged per feature class.
 
@@ -95,7 +125,7 @@ def selfdetect_evidence(config: dict, seed: int) -> pd.DataFrame:
     from thomas.experiments.babbling import record_babbling
     from thomas.selfdetect.detector import SelfDetector
 
-    options = _options(config, SELFDETECT_DEFAULTS, set(), "selfdetect_evidence")
+    options = _selfdetect_settings(config)
     recording = record_babbling(float(options["duration_s"]), float(options["fps"]), int(seed),
                                 tracking=str(options["tracking"]))
     detector = SelfDetector(seed=int(seed)).fit(recording.commands, recording.tracks)
@@ -121,7 +151,38 @@ def selfdetect_evidence(config: dict, seed: int) -> pd.DataFrame:
     return table
 
 
-@register_experiment("buttons_curve")
+def _buttons_settings(config: dict, seed: int):
+    """``(ButtonsConfig, window, checkpoint_every)`` of a ``buttons_curve`` config."""
+    from thomas.buttons.config import ButtonsConfig
+
+    options = _options(config, BUTTONS_DEFAULTS, BUTTONS_CONFIG_FIELDS, "buttons_curve")
+    n_pushes = _number(options, "n_pushes", "buttons_curve", integer=True)
+    window = _number(options, "window", "buttons_curve", integer=True)
+    every = _number(options, "checkpoint_every", "buttons_curve", integer=True, low_open=False)
+    eval_pushes = _number(options, "eval_pushes", "buttons_curve", integer=True, low_open=False)
+    for key in ("window", "checkpoint_every", "eval_pushes"):
+        options.pop(key)
+    if window > n_pushes:
+        raise InputError(f"buttons_curve: window must be in [1, n_pushes]; got {window}", option="window")
+    seeds = options["novel_panel_seeds"]
+    if isinstance(seeds, (str, bytes)) or not hasattr(seeds, "__iter__"):
+        raise InputError(f"buttons_curve: novel_panel_seeds must be a list of integers; got {seeds!r}",
+                         option="novel_panel_seeds")
+    options["novel_panel_seeds"] = tuple(int(s) for s in seeds)
+    options["n_pushes"] = n_pushes
+    checkpoints = tuple(range(every, n_pushes + 1, every)) if every else ()
+    settings = ButtonsConfig(**options, seed=int(seed), checkpoints=checkpoints,
+                             n_eval_pushes=eval_pushes if every else 0)
+    return settings, window, every
+
+
+def check_buttons_curve(config: dict) -> None:
+    """Refuse a config ``buttons_curve`` cannot run (before a sweep starts): unknown keys, bad
+    counts, and whatever :class:`~thomas.buttons.config.ButtonsConfig` refuses."""
+    _buttons_settings(config, 0)
+
+
+@register_experiment("buttons_curve", check=check_buttons_curve)
 def buttons_curve(config: dict, seed: int) -> pd.DataFrame:
     """Per-push training curves of one button-learning run.
 
@@ -147,21 +208,9 @@ def buttons_curve(config: dict, seed: int) -> pd.DataFrame:
         backward at the start). Plus ``buzzer`` (the push's own 0/1 outcome) and, untouched,
         ``h_m_given_v_bits`` (H(M|V) over all image patches after the push, bits).
     """
-    from thomas.buttons import ButtonsConfig, run_buttons
+    from thomas.buttons import run_buttons
 
-    options = _options(config, BUTTONS_DEFAULTS, BUTTONS_CONFIG_FIELDS, "buttons_curve")
-    window = int(options.pop("window"))
-    every = int(options.pop("checkpoint_every"))
-    eval_pushes = int(options.pop("eval_pushes"))
-    if window < 1 or window > int(options["n_pushes"]):
-        raise InputError(f"buttons_curve: window must be in [1, n_pushes]; got {window}", option="window")
-    if every < 0 or eval_pushes < 0:
-        raise InputError(f"buttons_curve: checkpoint_every and eval_pushes must be >= 0; got {every}, "
-                         f"{eval_pushes}", option="checkpoint_every")
-    options["novel_panel_seeds"] = tuple(int(s) for s in options["novel_panel_seeds"])
-    checkpoints = tuple(range(every, int(options["n_pushes"]) + 1, every)) if every else ()
-    settings = ButtonsConfig(**options, seed=int(seed), checkpoints=checkpoints,
-                             n_eval_pushes=eval_pushes if every else 0)
+    settings, window, every = _buttons_settings(config, seed)
     result = run_buttons(settings)
     pushes = result.pushes
     train = pushes[pushes["phase"] == "train"].sort_values("training_pushes")
