@@ -6,6 +6,7 @@ import numpy as np
 import pytest
 import scipy.stats
 
+from thomas.errors import InputError
 from thomas.information.mutual_information import contingency_table, mutual_information
 from thomas.information.significance import (
     TestResult,
@@ -502,3 +503,53 @@ def test_schedule_redraw_null_bad_input():
         null.p_values(lambda s: [s, float("nan")] if s < 1 else [s, s], observed=2.0)
     with pytest.raises(ValueError, match="shape"):
         null.p_values(lambda s: [s] if s < 1 else [s, s], observed=2.0)
+
+
+# ---------------------------------------------------------------- declustered circular shift
+
+
+def _blocked_null(n_blocks: int, width: int) -> np.ndarray:
+    """Null profile of ``n_blocks`` runs of ``width`` equal shifts, the top tenth never adjacent."""
+    top = n_blocks // 10
+    low = list(range(n_blocks - top))
+    order = []
+    for i, high in enumerate(range(n_blocks - top, n_blocks)):
+        order += [low[i], high]
+    order += low[top:]
+    return np.repeat(np.array(order, dtype=np.float64), width)
+
+
+@pytest.mark.parametrize("observed", [-1.0, 10.5, 44.5, 47.0, 49.5, 100.0])
+def test_declustered_p_value_is_the_rank_among_clusters(observed):
+    from thomas.information.significance import declustered_p_values, exceedance_cluster_size
+
+    n_blocks, width = 50, 4
+    null = _blocked_null(n_blocks, width)[None, :]
+    assert exceedance_cluster_size(null)[0] == width
+    # oracle: rank of the observed value among the 50 distinct block values
+    blocks_at_or_above = sum(v >= observed for v in range(n_blocks))
+    expected = (1 + blocks_at_or_above) / (1 + n_blocks)
+    assert declustered_p_values(np.array([observed]), null)[0] == pytest.approx(expected, rel=1e-12)
+
+
+def test_declustered_p_value_never_below_the_plain_one_and_equal_without_clusters():
+    from thomas.information.significance import declustered_p_values, resampling_p_values
+
+    rng = np.random.default_rng(3)
+    null = np.cumsum(rng.normal(size=(20, 500)), axis=1)  # smooth profiles: long clusters
+    observed = rng.normal(0, 20, size=20)
+    plain = resampling_p_values(observed, null)
+    assert np.all(declustered_p_values(observed, null) >= plain - 1e-15)
+    assert np.mean(declustered_p_values(observed, null) > plain) > 0.5
+    isolated = _blocked_null(50, 1)[None, :]  # every value above the 0.9 quantile stands alone
+    for value in (-1.0, 30.5, 48.5, 60.0):
+        assert declustered_p_values(np.array([value]), isolated)[0] == resampling_p_values(
+            np.array([value]), isolated
+        )[0]
+
+
+def test_declustered_quantile_outside_the_unit_interval_is_refused():
+    from thomas.information.significance import declustered_p_values
+
+    with pytest.raises(InputError, match="quantile must be in"):
+        declustered_p_values(np.array([1.0]), np.zeros((1, 5)), quantile=0.0)

@@ -10,6 +10,8 @@ Which test is valid depends on how the samples were generated:
 - :func:`schedule_redraw_test` -- the robot drew its command schedule at random from a known
   distribution and the data are independent of that draw; exact for robot data at any
   autocorrelation.
+- :func:`declustered_p_values` -- circular-shift p-values that count the null in clusters of
+  neighbouring shifts (valid far in the tail when the shifts near 0 are left out).
 - :func:`correct` -- multiple-testing corrections by name (registry :data:`CORRECTIONS`):
   :func:`benjamini_hochberg` (FDR), :func:`benjamini_yekutieli` (FDR, any dependence),
   :func:`holm` and :func:`bonferroni` (family-wise error rate).
@@ -89,6 +91,9 @@ __all__ = [
     "correct",
     "resampling_p_value",
     "resampling_p_values",
+    "DEFAULT_CLUSTER_QUANTILE",
+    "exceedance_cluster_size",
+    "declustered_p_values",
 ]
 
 TIE_TOLERANCE = 1e-12
@@ -175,6 +180,74 @@ def resampling_p_values(observed, null, *, extrapolate_tail: bool = False) -> np
             p_values = np.array(p_values, dtype=float)
             p_values[usable] = np.minimum(p_values[usable], tail)
     return p_values
+
+
+DEFAULT_CLUSTER_QUANTILE = 0.9
+"""Null shifts above this quantile of the null make the runs whose mean length is the cluster size
+of :func:`declustered_p_values`."""
+
+
+def exceedance_cluster_size(null: np.ndarray, quantile: float = DEFAULT_CLUSTER_QUANTILE) -> np.ndarray:
+    """Mean length of the runs of consecutive null shifts above the null's ``quantile``.
+
+    The runs estimate of ``1 / theta``, theta the extremal index of the null profile: neighbouring
+    circular shifts give nearly the same table, so large null values come in clusters of about
+    this many shifts.
+
+    Parameters
+    ----------
+    null : ndarray, shape (F, n)
+        Null statistics in shift order (consecutive shifts are neighbours).
+    quantile : float
+        In (0, 1).
+
+    Returns
+    -------
+    ndarray, shape (F,)
+        Cluster size in shifts, >= 1 (1 where no null value lies above the quantile).
+    """
+    null = np.atleast_2d(np.asarray(null, dtype=np.float64))
+    if not 0.0 < quantile < 1.0:
+        raise InputError(f"quantile must be in (0, 1), got {quantile!r}")
+    if null.shape[1] == 0:
+        return np.ones(null.shape[0])
+    level = np.quantile(null, quantile, axis=1, keepdims=True)
+    above = null > level
+    runs = above[:, 0].astype(np.int64) + np.count_nonzero(above[:, 1:] & ~above[:, :-1], axis=1)
+    return np.maximum(1.0, above.sum(axis=1) / np.maximum(runs, 1))
+
+
+def declustered_p_values(observed: np.ndarray, null: np.ndarray, quantile: float = DEFAULT_CLUSTER_QUANTILE) -> np.ndarray:
+    """Circular-shift p-values that count the null in clusters of neighbouring shifts.
+
+    ``p = (k + c) / (n + c)`` with ``k`` the null shifts at or above the observed statistic, ``n``
+    the null shifts and ``c`` their cluster size (:func:`exceedance_cluster_size`). The plain
+    ``(k + 1) / (n + 1)`` treats the ``n`` shifts as exchangeable with shift 0, but when the shifts
+    next to 0 are left out of the null (``min_shift``: they may still line a response up with its
+    cause), shift 0 competes alone against clusters of ``c`` near-copies: on self-detection
+    recordings without self features the plain p-value was at its floor ``1 / (n + 1)`` several
+    times more often than ``1 / (n + 1)`` (measured in ``docs/selfdetect.md``). With ``n / c`` clusters of ``c`` equal values the formula
+    is the exact rank of the observed value among the clusters, ``(1 + k / c) / (1 + n / c)``.
+    Never below the plain p-value (``c >= 1``), equal to it when the null has no clusters.
+
+    Parameters
+    ----------
+    observed : ndarray, shape (F,)
+    null : ndarray, shape (F, n)
+        In shift order.
+    quantile : float
+
+    Returns
+    -------
+    ndarray, shape (F,)
+    """
+    observed = np.atleast_1d(np.asarray(observed, dtype=np.float64))
+    null = np.atleast_2d(np.asarray(null, dtype=np.float64))
+    plain = resampling_p_values(observed, null)
+    n = null.shape[1]
+    exceed = np.rint(plain * (n + 1) - 1)
+    cluster = exceedance_cluster_size(null, quantile)
+    return (exceed + cluster) / (n + cluster)
 
 
 def _table_2d(table) -> np.ndarray:
