@@ -125,9 +125,9 @@ def test_windowed_detector_reports_the_move_after_t0_and_not_before():
 
 
 def test_cumulative_stream_decision_is_absorbing_after_the_move():
-    t0 = 40.0
+    t0 = 50.0  # after the stream's 40-s look (its looks are at 20, 40 and 80 s)
     probe = probe_recording(0, CouplingProtocol.step(1.0, 0.0, t0, 1000.0), 120.0)
-    times = probe.frames_s[np.searchsorted(probe.frames_s, [30.0, 110.0])]
+    times = probe.frames_s[np.searchsorted(probe.frames_s, [49.0, 110.0])]
     table = cumulative_evidence(probe, times)
     assert table["decision"].tolist() == [1.0, 1.0]  # declared while ours, never taken back
     assert table["q_window"].iloc[1] == pytest.approx(
@@ -145,6 +145,27 @@ def test_experiment_config_is_checked_before_any_work():
         move_perturbation({"window_s": 90.0}, 0)
     with pytest.raises(InputError, match="coupling must be in"):
         move_perturbation({"coupling": 2.0}, 0)
+
+
+@pytest.mark.parametrize("experiment, option, value, message", [
+    ("selfdetect_coupling_sweep", "window_s", "inf", "window_s must be finite and > 0"),
+    ("selfdetect_coupling_sweep", "ramp_s", "0", "ramp_s must be > 0"),
+    ("selfdetect_coupling_sweep", "step_s", "abc", "step_s must be a number, got 'abc'"),
+    ("selfdetect_move", "coupling", "1.5", "coupling must be in [0, 1]"),
+    ("selfdetect_move", "t1_s", "300", "need 0 < t0_s < t1_s < duration_s"),
+    ("selfdetect_move", "memory", "forever", "memory must be one of"),
+])
+def test_bad_grid_values_are_exit_2_before_any_run(tmp_path, experiment, option, value, message):
+    from typer.testing import CliRunner
+
+    from thomas.cli import app
+
+    out = tmp_path / "never"
+    result = CliRunner().invoke(app, ["sweep", "run", experiment, "--out", str(out), "--seeds", "2",
+                                      "--grid", f"{option}=20,{value}"])
+    assert result.exit_code == 2, result.output
+    assert message in result.output and "--grid/--set" in result.output
+    assert not out.exists()
 
 
 # ----------------------------------------------------------------------- per-run statistics

@@ -423,6 +423,18 @@ def _options(config: dict, defaults: dict, experiment: str) -> dict:
     return {**defaults, **config}
 
 
+def _real(options: dict, key: str) -> float:
+    """``options[key]`` as a float (NaN refused), else an InputError naming the key."""
+    value = options[key]
+    try:
+        number = float(value)
+    except (TypeError, ValueError):
+        raise InputError(f"{key} must be a number, got {value!r}", option=key) from None
+    if np.isnan(number):
+        raise InputError(f"{key} must be a number, got {value!r}", option=key)
+    return number
+
+
 def _window(options: dict) -> float:
     """The memory in seconds: ``window_s``, or ``inf`` for the cumulative detector."""
     memory = options["memory"]
@@ -431,13 +443,31 @@ def _window(options: dict) -> float:
                          option="memory")
     if memory == "cumulative":
         return math.inf
-    window_s = float(options["window_s"])
+    window_s = _real(options, "window_s")
     if not (window_s > 0 and np.isfinite(window_s)):
         raise InputError(f"window_s must be finite and > 0, got {window_s}", option="window_s")
     return window_s
 
 
-@register_experiment("selfdetect_coupling_sweep")
+def _sweep_settings(config: dict) -> tuple[float, float, float]:
+    """``(window_s, ramp_s, step_s)`` of a ``selfdetect_coupling_sweep`` config."""
+    options = _options(config, SWEEP_DEFAULTS, "selfdetect_coupling_sweep")
+    window_s = _window(options)
+    ramp_s = _real(options, "ramp_s")
+    step_s = _real(options, "step_s")
+    if not ramp_s > 0:
+        raise InputError(f"ramp_s must be > 0, got {ramp_s}", option="ramp_s")
+    if not step_s > 0:
+        raise InputError(f"step_s must be > 0, got {step_s}", option="step_s")
+    return window_s, ramp_s, step_s
+
+
+def check_coupling_sweep(config: dict) -> None:
+    """Refuse a config ``selfdetect_coupling_sweep`` cannot run (before a sweep starts)."""
+    _sweep_settings(config)
+
+
+@register_experiment("selfdetect_coupling_sweep", check=check_coupling_sweep)
 def coupling_sweep(config: dict, seed: int) -> pd.DataFrame:
     """The coupling ramped 0 -> 1 -> 0 in one recording, the detector's data carried over.
 
@@ -457,15 +487,12 @@ def coupling_sweep(config: dict, seed: int) -> pd.DataFrame:
         at ``t_s``), ``branch`` (``lead``, ``up``, ``down``, ``tail``) and the columns of
         :func:`windowed_evidence` / :func:`cumulative_evidence`.
     """
-    options = _options(config, SWEEP_DEFAULTS, "selfdetect_coupling_sweep")
-    window_s, ramp_s = _window(options), float(options["ramp_s"])
-    if not ramp_s > 0:
-        raise InputError(f"ramp_s must be > 0, got {ramp_s}", option="ramp_s")
+    window_s, ramp_s, step_s = _sweep_settings(config)
     lead = CUMULATIVE_LEAD_S if math.isinf(window_s) else window_s
     protocol = CouplingProtocol.sweep(lead, ramp_s, lead)
     duration = 2 * lead + 2 * ramp_s
     recording = probe_recording(int(seed), protocol, duration)
-    times = step_times(recording.frames_s, lead, duration, float(options["step_s"]))
+    times = step_times(recording.frames_s, lead, duration, step_s)
     table = memory_evidence(recording, times, window_s, seed=int(seed))
     t = table["t_s"].to_numpy()
     table.insert(1, "q", protocol(t))
@@ -475,7 +502,35 @@ def coupling_sweep(config: dict, seed: int) -> pd.DataFrame:
     return _finite(table, "selfdetect_coupling_sweep", seed)
 
 
-@register_experiment("selfdetect_move")
+def _move_settings(config: dict) -> dict:
+    """The parsed ``selfdetect_move`` config: ``coupling``, ``perturbation``, ``window_s`` (inf
+    for the cumulative detector), ``t0_s``, ``t1_s``, ``duration_s``, ``step_s``."""
+    options = _options(config, MOVE_DEFAULTS, "selfdetect_move")
+    kind = options["perturbation"]
+    if kind not in PERTURBATIONS:
+        raise InputError(f"perturbation must be one of {', '.join(PERTURBATIONS)}, got {kind!r}",
+                         option="perturbation")
+    settings = {"perturbation": str(kind), "window_s": _window(options)}
+    for key in ("coupling", "t0_s", "t1_s", "duration_s", "step_s"):
+        settings[key] = _real(options, key)
+    q0, window_s = settings["coupling"], settings["window_s"]
+    t0, t1, duration = settings["t0_s"], settings["t1_s"], settings["duration_s"]
+    if not 0.0 <= q0 <= 1.0:
+        raise InputError(f"coupling must be in [0, 1], got {q0}", option="coupling")
+    if not (0 < t0 < t1 < duration and (math.isinf(window_s) or window_s < t0)):
+        raise InputError(f"need 0 < t0_s < t1_s < duration_s and window_s < t0_s (or inf), got "
+                         f"{window_s}, {t0}, {t1}, {duration}", option="t0_s")
+    if not settings["step_s"] > 0:
+        raise InputError(f"step_s must be > 0, got {settings['step_s']}", option="step_s")
+    return settings
+
+
+def check_move_perturbation(config: dict) -> None:
+    """Refuse a config ``selfdetect_move`` cannot run (before a sweep starts)."""
+    _move_settings(config)
+
+
+@register_experiment("selfdetect_move", check=check_move_perturbation)
 def move_perturbation(config: dict, seed: int) -> pd.DataFrame:
     """A trained detector perturbed: the probe moved to the other arm and back, or a delay change.
 
@@ -493,28 +548,17 @@ def move_perturbation(config: dict, seed: int) -> pd.DataFrame:
         ``[t0_s, t1_s)``), ``delay_s`` (ours, in effect at ``t_s``) and the columns of
         :func:`windowed_evidence` / :func:`cumulative_evidence`.
     """
-    options = _options(config, MOVE_DEFAULTS, "selfdetect_move")
-    q0 = float(options["coupling"])
-    kind = str(options["perturbation"])
-    window_s = _window(options)
-    t0, t1 = float(options["t0_s"]), float(options["t1_s"])
-    duration = float(options["duration_s"])
-    if kind not in PERTURBATIONS:
-        raise InputError(f"perturbation must be one of {', '.join(PERTURBATIONS)}, got {kind!r}",
-                         option="perturbation")
-    if not 0.0 <= q0 <= 1.0:
-        raise InputError(f"coupling must be in [0, 1], got {q0}", option="coupling")
+    settings = _move_settings(config)
+    q0, kind, window_s = settings["coupling"], settings["perturbation"], settings["window_s"]
+    t0, t1, duration = settings["t0_s"], settings["t1_s"], settings["duration_s"]
     first = min(window_s, t0 / 2)
-    if not (0 < t0 < t1 < duration and (math.isinf(window_s) or window_s < t0)):
-        raise InputError(f"need 0 < t0_s < t1_s < duration_s and window_s < t0_s (or inf), got "
-                         f"{window_s}, {t0}, {t1}, {duration}", option="t0_s")
     if kind == "move":
         protocol = CouplingProtocol.step(q0, 0.0, t0, t1)
         recording = probe_recording(int(seed), protocol, duration)
     else:
         protocol = CouplingProtocol((0.0,), (q0,))
         recording = probe_recording(int(seed), protocol, duration, perturbed_delay=(t0, t1))
-    times = step_times(recording.frames_s, first, duration, float(options["step_s"]))
+    times = step_times(recording.frames_s, first, duration, settings["step_s"])
     table = memory_evidence(recording, times, window_s, seed=int(seed))
     t = table["t_s"].to_numpy()
     table.insert(1, "q", protocol(t))
