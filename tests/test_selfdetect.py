@@ -202,7 +202,7 @@ def test_schedule_redraw_with_true_law():
 
 
 def test_stream_matches_batch_replay_and_decisions_stick():
-    recording = synthetic_recording(8, duration_s=100.0, fps=30.0)  # all 3 default looks (20, 40, 80 s)
+    recording = synthetic_recording(8, duration_s=100.0, fps=30.0)  # both default looks (40, 80 s)
     batch = SelfDetector(estimate_delay=False).fit(recording.commands, recording.tracks)
     stream = SelfDetector(estimate_delay=False)
     seen_self: set[str] = set()
@@ -214,7 +214,7 @@ def test_stream_matches_batch_replay_and_decisions_stick():
             now = {r.feature for r in results if r.decision == "self"}
             assert seen_self <= now  # a decision, once made, stays
             seen_self = now
-    assert n_looks == len(batch.looks_) == 3
+    assert n_looks == len(batch.looks_) == 2
     assert stream.decided_at == {r.feature: r.decided_at_s for r in batch.results_ if r.decided_at_s}
     assert any(recording.is_self[f] for f in stream.decided_at)
     assert all(recording.is_self[f] for f in stream.decided_at)

@@ -34,11 +34,11 @@ features a correction from the engine's registry
 (:data:`thomas.information.significance.CORRECTIONS`: ``bh`` FDR by default, ``holm`` FWER, ...).
 A feature with fewer than ``min_frames`` frames where M and D are defined is *undecided*.
 The **stream** (:meth:`SelfDetector.update`) tests them at ``n_looks`` pre-set *looks*
-(:class:`LookSchedule`, 20, 40 and 80 s), each at ``alpha / n_looks``: the union of the
+(:class:`LookSchedule`, 40 and 80 s), each at ``alpha / n_looks``: the union of the
 look-wise discoveries has FDR (and, with no self feature, P(any false self)) at most ``alpha``.
 Circular-shift p-values count the null in clusters of neighbouring shifts
 (:func:`declustered_p_values`): they cannot go below ``c / (n_null + c)`` (``c`` the cluster size,
-about 0.1 s of shifts), which is why these decisions need 40-80 s.
+about 0.1-0.3 s of shifts), which is why these decisions need 40-80 s.
 
 **The sequential test** (``schedule-redraw``) needs no looks: the stream and :meth:`fit` score the
 same blocks (1 s), and a feature is declared self at the first block whose wealth reaches
@@ -124,11 +124,11 @@ DEFAULT_MIN_FRAMES = 100
 """Fewer frames with M and D defined than this: the feature is undecided."""
 DEFAULT_MIN_ONSETS = 5
 """Fewer movement onsets than this: p = 1 (no evidence of movement beyond jitter)."""
-DEFAULT_FIRST_LOOK_S = 20.0
+DEFAULT_FIRST_LOOK_S = 40.0
 """Stream: seconds from the first frame to the first look."""
 DEFAULT_LOOK_RATIO = 2.0
 """Stream: each look comes this many times later than the previous one."""
-DEFAULT_N_LOOKS = 3
+DEFAULT_N_LOOKS = 2
 """Stream: number of looks (alpha is split equally between them)."""
 DEFAULT_MIN_SHIFT_S = 4.0
 """Circular shift: shifts shorter than this are left out of the null, seconds."""
@@ -531,11 +531,12 @@ class LookSchedule:
     ratio : float
         Growth of the look time per look (> 1).
     n_looks : int
-        Number of looks (>= 1). Defaults: 20, 40 and 80 s (3 looks at ``alpha / 3``): with
-        the declustered circular-shift p-values (:func:`declustered_p_values`) fewer, later looks
-        decide sooner than 8 looks at ``alpha / 8`` (measured in ``docs/selfdetect.md``: median
-        40 s against 114 s; the old 10 s x 1.5^k, 8 looks with the plain p-values decided at
-        33.8 s but called a not-self feature self in 14 of 200 null recordings).
+        Number of looks (>= 1). Defaults: 40 and 80 s (2 looks at ``alpha / 2``): with the
+        declustered circular-shift p-values (:func:`declustered_p_values`) and M on a 0.1 s time
+        scale, fewer, later looks decide sooner than many early ones (measured in
+        ``docs/selfdetect.md``: median 40 s against 80 s with looks at 20, 40 and 80 s; the old
+        10 s x 1.5^k, 8 looks with the plain p-values decided at 33.8 s but called a not-self
+        feature self in 14 of 200 null recordings).
     """
 
     first_s: float = DEFAULT_FIRST_LOOK_S
