@@ -46,7 +46,7 @@ may be given too. With ``checkpoint_every = 0`` no evaluation pushes are run (th
 training); with ``k > 0`` the run is evaluated every ``k`` pushes (``eval_pushes`` held-out pushes
 each) and :data:`BUTTONS_CHECKPOINT_METRICS` fill those rows."""
 BUTTONS_CONFIG_FIELDS = {"n_candidates", "smoothing", "push_depth", "landing", "exploit_criterion",
-                         "switch_threshold_bits", "switch_patience"}
+                         "switch_threshold_bits", "switch_patience", "n_refined_candidates"}
 BUTTONS_CHECKPOINT_METRICS = ("success_rate", "landing_in_chosen_rate", "auc_mean", "auc_board_mean",
                               "auc_in_buttons_mean", "eval_forward_error_px", "exploring", "switch_push")
 """Columns of ``ButtonsResult.evaluation`` carried into the curve at checkpoint rows (NaN between
