@@ -14,6 +14,7 @@ from thomas.buttons.refinement import (
     elite_positions,
     refine_behaviours,
 )
+from thomas.errors import InputError
 from thomas.exploration import make_strategy
 
 HEIGHT, WIDTH = 120, 160
@@ -24,9 +25,9 @@ def test_elites_are_the_highest_scores_best_first_with_ties_in_order():
     scores = np.array([0.1, 0.9, 0.5, 0.9, -2.0, 0.7])
     np.testing.assert_array_equal(elite_positions(scores, 3), [1, 3, 5])
     np.testing.assert_array_equal(elite_positions(scores[:2], 5), [1, 0])
-    with pytest.raises(ValueError, match="n_elites"):
+    with pytest.raises(InputError, match="n_elites"):
         elite_positions(scores, 0)
-    with pytest.raises(ValueError, match="NaN"):
+    with pytest.raises(InputError, match="NaN"):
         elite_positions(np.array([0.0, np.nan]))
 
 
@@ -70,7 +71,7 @@ def test_same_generator_same_draws():
 def test_refinement_rejects_bad_input(kwargs, message):
     arguments = {"elites": np.zeros((1, 2)), "n_new": 3, "low": LOW, "high": HIGH,
                  "free": np.ones(2, bool), "rng": np.random.default_rng(0), **kwargs}
-    with pytest.raises(ValueError, match=message):
+    with pytest.raises(InputError, match=message):
         refine_behaviours(**arguments)
 
 
@@ -155,7 +156,7 @@ def test_refined_runs_are_reproducible_and_differ_from_unrefined():
                           ({"n_refined_candidates": True}, "n_refined_candidates must be an integer >= 0"),
                           ({"n_refined_candidates": 5, "landing": "point"}, "needs landing='distribution'")])
 def test_config_rejects_bad_refinement(overrides, message):
-    with pytest.raises(ValueError, match=message):
+    with pytest.raises(InputError, match=message):
         ButtonsConfig(**overrides)
 
 

@@ -6,12 +6,13 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from thomas.buttons.refinement import DEFAULT_N_REFINED_CANDIDATES
+from thomas.errors import InputError
 from thomas.exploration import EXPLOITATION_CRITERIA, LANDING_MODES, available_strategies
 from thomas.exploration.uncertainty_then_exploit import (
     DEFAULT_SWITCH_PATIENCE,
     DEFAULT_SWITCH_THRESHOLD_BITS,
 )
-from thomas.buttons.refinement import DEFAULT_N_REFINED_CANDIDATES
 from thomas.learning.memory import DEFAULT_SMOOTHING, check_smoothing
 
 __all__ = [
@@ -128,38 +129,38 @@ class ButtonsConfig:
 
     def __post_init__(self) -> None:
         if self.push_depth is not None and not np.isfinite(self.push_depth):
-            raise ValueError(f"push_depth must be finite or None; got {self.push_depth!r}")
+            raise InputError(f"push_depth must be finite or None; got {self.push_depth!r}")
         if self.strategy not in available_strategies():
-            raise ValueError(
+            raise InputError(
                 f"unknown exploration strategy {self.strategy!r}; valid: "
                 f"{', '.join(available_strategies())}"
             )
         for name in ("n_pushes", "n_candidates"):
             value = getattr(self, name)
             if int(value) != value or value < 1:
-                raise ValueError(f"{name} must be a positive integer; got {value!r}")
+                raise InputError(f"{name} must be a positive integer; got {value!r}")
         if int(self.n_eval_pushes) != self.n_eval_pushes or self.n_eval_pushes < 0:
-            raise ValueError(f"n_eval_pushes must be an integer >= 0; got {self.n_eval_pushes!r}")
+            raise InputError(f"n_eval_pushes must be an integer >= 0; got {self.n_eval_pushes!r}")
         check_smoothing(self.smoothing)
         if self.landing not in LANDING_MODES:
-            raise ValueError(f"unknown landing mode {self.landing!r}; valid: {', '.join(LANDING_MODES)}")
+            raise InputError(f"unknown landing mode {self.landing!r}; valid: {', '.join(LANDING_MODES)}")
         if self.exploit_criterion not in EXPLOITATION_CRITERIA:
-            raise ValueError(f"unknown exploitation criterion {self.exploit_criterion!r}; valid: "
+            raise InputError(f"unknown exploitation criterion {self.exploit_criterion!r}; valid: "
                              f"{', '.join(EXPLOITATION_CRITERIA)}")
         if not (np.isfinite(self.switch_threshold_bits) and self.switch_threshold_bits >= 0):
-            raise ValueError(f"switch_threshold_bits must be >= 0; got {self.switch_threshold_bits!r}")
+            raise InputError(f"switch_threshold_bits must be >= 0; got {self.switch_threshold_bits!r}")
         if int(self.switch_patience) != self.switch_patience or self.switch_patience < 1:
-            raise ValueError(f"switch_patience must be a positive integer; got {self.switch_patience!r}")
+            raise InputError(f"switch_patience must be a positive integer; got {self.switch_patience!r}")
         refined = self.n_refined_candidates
         if refined is not None and (isinstance(refined, bool) or int(refined) != refined or refined < 0):
-            raise ValueError(f"n_refined_candidates must be an integer >= 0 or None; got {refined!r}")
+            raise InputError(f"n_refined_candidates must be an integer >= 0 or None; got {refined!r}")
         if refined is not None and refined > 0 and self.landing != "distribution":
-            raise ValueError("n_refined_candidates > 0 needs landing='distribution' (it refines "
+            raise InputError("n_refined_candidates > 0 needs landing='distribution' (it refines "
                              f"landing-aware decisions); got landing={self.landing!r}")
         if any(int(c) != c or c < 0 for c in self.checkpoints):
-            raise ValueError(f"checkpoints must be integers >= 0; got {self.checkpoints!r}")
+            raise InputError(f"checkpoints must be integers >= 0; got {self.checkpoints!r}")
         if self.panel_seed in self.novel_panel_seeds:
-            raise ValueError(
+            raise InputError(
                 f"novel_panel_seeds {self.novel_panel_seeds} must not contain the training panel "
                 f"{self.panel_seed}"
             )

@@ -6,8 +6,9 @@ import math
 
 import numpy as np
 
-from thomas.exploration import CandidatePatches, landing_distribution, make_strategy
 from thomas.buttons.refinement import elite_positions, refine_behaviours
+from thomas.errors import InputError
+from thomas.exploration import CandidatePatches, landing_distribution, make_strategy
 from thomas.exploration.uncertainty_reduction import conditional_entropy
 from thomas.learning.lwpr import LWPR
 from thomas.learning.memory import (
@@ -65,7 +66,7 @@ class ButtonLearner:
         self.rows, self.cols = self.height // PATCH_SIZE_PX, self.width // PATCH_SIZE_PX
         self.n_patches = self.rows * self.cols
         if self.features.shape[0] != self.n_patches:
-            raise ValueError(
+            raise InputError(
                 f"features have {self.features.shape[0]} rows; the {self.height}x{self.width} image "
                 f"has {self.n_patches} patches"
             )
@@ -74,13 +75,13 @@ class ButtonLearner:
         self.fixed_behaviour = np.full(self.action_low.size, np.nan)
         if config.push_depth is not None:
             if self.action_low.size <= DEPTH_COMPONENT:
-                raise ValueError(
+                raise InputError(
                     f"push_depth needs a behaviour with a depth component {DEPTH_COMPONENT}; the "
                     f"action space has {self.action_low.size} components"
                 )
             low, high = self.action_low[DEPTH_COMPONENT], self.action_high[DEPTH_COMPONENT]
             if not low <= config.push_depth <= high:
-                raise ValueError(f"push_depth {config.push_depth} is outside the action box [{low}, {high}]")
+                raise InputError(f"push_depth {config.push_depth} is outside the action box [{low}, {high}]")
             self.fixed_behaviour[DEPTH_COMPONENT] = config.push_depth
         self.free = np.isnan(self.fixed_behaviour)
         self.config = config

@@ -13,6 +13,7 @@ import pandas as pd
 from thomas.buttons.config import ButtonsConfig, make_doorbell_env
 from thomas.buttons.evaluation import NovelPanel, detection_auc, load_novel_panels, novel_scores
 from thomas.buttons.learner import ButtonLearner
+from thomas.errors import InputError
 from thomas.vision.features import patch_features
 
 __all__ = ["ButtonsResult", "run_buttons", "SWITCHING_STRATEGY", "FORWARD_ERROR_WINDOW"]
@@ -130,7 +131,7 @@ def run_buttons(
     if novel_panels is None:
         novel_panels = load_novel_panels(config.novel_panel_seeds, env_factory=env_factory)
     if tuple(panel.panel_seed for panel in novel_panels) != config.novel_panel_seeds:
-        raise ValueError("novel_panels do not match config.novel_panel_seeds")
+        raise InputError("novel_panels do not match config.novel_panel_seeds")
     novel = list(novel_panels)
 
     total = config.n_pushes + len(checkpoints) * (config.n_eval_pushes if eval_env is not None else 0)

@@ -23,6 +23,8 @@ from __future__ import annotations
 
 import numpy as np
 
+from thomas.errors import InputError
+
 __all__ = ["refine_behaviours", "elite_positions", "REFINE_ELITES", "REFINE_STD_FRACTION",
            "DEFAULT_N_REFINED_CANDIDATES"]
 
@@ -55,9 +57,9 @@ def elite_positions(scores, n_elites: int = REFINE_ELITES) -> np.ndarray:
     """
     scores = np.asarray(scores, dtype=np.float64)
     if scores.ndim != 1 or scores.size == 0 or np.isnan(scores).any():
-        raise ValueError("scores must be a non-empty 1-D array without NaN")
+        raise InputError("scores must be a non-empty 1-D array without NaN")
     if int(n_elites) != n_elites or n_elites < 1:
-        raise ValueError(f"n_elites must be a positive integer; got {n_elites!r}")
+        raise InputError(f"n_elites must be a positive integer; got {n_elites!r}")
     return np.argsort(-scores, kind="stable")[: int(n_elites)]
 
 
@@ -89,11 +91,11 @@ def refine_behaviours(elites, n_new: int, low, high, free, rng: np.random.Genera
     high = np.asarray(high, dtype=np.float64)
     free = np.asarray(free, dtype=bool)
     if elites.shape[0] == 0 or elites.shape[1] != low.size or high.shape != low.shape or free.shape != low.shape:
-        raise ValueError(f"elites must have shape (E >= 1, {low.size}) matching low, high and free")
+        raise InputError(f"elites must have shape (E >= 1, {low.size}) matching low, high and free")
     if int(n_new) != n_new or n_new < 0:
-        raise ValueError(f"n_new must be an integer >= 0; got {n_new!r}")
+        raise InputError(f"n_new must be an integer >= 0; got {n_new!r}")
     if not (np.isfinite(std_fraction) and std_fraction > 0):
-        raise ValueError(f"std_fraction must be > 0; got {std_fraction!r}")
+        raise InputError(f"std_fraction must be > 0; got {std_fraction!r}")
     centres = elites[np.arange(int(n_new)) % elites.shape[0]]
     new = centres.copy()
     noise = rng.standard_normal((int(n_new), int(free.sum())))

@@ -27,6 +27,7 @@ from typing import ClassVar
 
 import numpy as np
 
+from thomas.errors import InputError
 from thomas.learning.memory import OUTCOME_BUZZER, check_smoothing, smoothed_probabilities
 
 __all__ = [
@@ -69,21 +70,21 @@ class CandidatePatches:
         visual = np.asarray(self.visual_proba, dtype=np.float64)
         counts = np.asarray(self.counts)
         if patches.ndim != 1 or patches.size == 0 or patches.dtype.kind not in "iu":
-            raise ValueError(f"patches must be a non-empty 1-D integer array; got {patches!r}")
+            raise InputError(f"patches must be a non-empty 1-D integer array; got {patches!r}")
         if patches.size > 1 and np.any(np.diff(patches) <= 0):
-            raise ValueError("patches must be distinct and strictly ascending")
+            raise InputError("patches must be distinct and strictly ascending")
         if visual.ndim != 2 or visual.shape[0] != patches.size or visual.shape[1] < 2:
-            raise ValueError(
+            raise InputError(
                 f"visual_proba must have shape ({patches.size}, J >= 2); got {visual.shape}"
             )
         if not np.all(np.isfinite(visual)) or np.any(visual < 0.0):
-            raise ValueError("visual_proba must be finite and non-negative")
+            raise InputError("visual_proba must be finite and non-negative")
         if not np.allclose(visual.sum(axis=1), 1.0, rtol=0.0, atol=1e-9):
-            raise ValueError("each row of visual_proba must sum to 1")
+            raise InputError("each row of visual_proba must sum to 1")
         if counts.ndim != 2 or counts.shape[0] != patches.size or counts.shape[1] < 2:
-            raise ValueError(f"counts must have shape ({patches.size}, K >= 2); got {counts.shape}")
+            raise InputError(f"counts must have shape ({patches.size}, K >= 2); got {counts.shape}")
         if np.any(counts < 0):
-            raise ValueError("counts must be non-negative")
+            raise InputError("counts must be non-negative")
         object.__setattr__(self, "patches", patches)
         object.__setattr__(self, "visual_proba", visual)
         object.__setattr__(self, "counts", counts)
@@ -143,7 +144,7 @@ class ExplorationStrategy(ABC):
             Pr(q | b) over S for K behaviours.
         """
         if not np.array_equal(candidates.patches, landing.patches):
-            raise ValueError("candidates.patches must be the landing distribution's patches")
+            raise InputError("candidates.patches must be the landing distribution's patches")
         return landing.expect(self.scores(candidates), self.outside_score)
 
     def choose(self, candidates: CandidatePatches, rng: np.random.Generator, landing=None):
@@ -182,7 +183,7 @@ def argmax_random_ties(scores: np.ndarray, rng: np.random.Generator) -> int:
     """
     scores = np.asarray(scores, dtype=np.float64)
     if np.isnan(scores).any():
-        raise ValueError("strategy scores contain NaN")
+        raise InputError("strategy scores contain NaN")
     best = np.flatnonzero(scores == scores.max())
     if best.size == 1:
         return int(best[0])
@@ -196,7 +197,7 @@ STRATEGIES: dict[str, type[ExplorationStrategy]] = {}
 def register_strategy(cls: type[ExplorationStrategy]) -> type[ExplorationStrategy]:
     """Class decorator: add ``cls`` to :data:`STRATEGIES` under ``cls.name``."""
     if cls.name in STRATEGIES and STRATEGIES[cls.name] is not cls:
-        raise ValueError(f"strategy name {cls.name!r} is already registered")
+        raise InputError(f"strategy name {cls.name!r} is already registered")
     STRATEGIES[cls.name] = cls
     return cls
 
@@ -211,13 +212,13 @@ def make_strategy(name: str, **params) -> ExplorationStrategy:
 
     Raises
     ------
-    ValueError
+    thomas.errors.InputError
         If ``name`` is not registered; the message lists the valid names.
     """
     try:
         cls = STRATEGIES[name]
     except (KeyError, TypeError):
-        raise ValueError(
+        raise InputError(
             f"unknown exploration strategy {name!r}; valid: {', '.join(available_strategies())}"
         ) from None
     return cls(**params)

@@ -33,6 +33,8 @@ import numba
 import numpy as np
 from scipy.special import ndtr
 
+from thomas.errors import InputError
+
 __all__ = [
     "LandingDistribution",
     "landing_distribution",
@@ -110,11 +112,11 @@ def _validate(mean_px, std_px, image_shape, patch_size_px, max_patches):
     mean = np.ascontiguousarray(mean_px, dtype=np.float64)
     std = np.ascontiguousarray(std_px, dtype=np.float64)
     if mean.ndim != 2 or mean.shape[1] != 2 or std.shape != mean.shape:
-        raise ValueError(f"mean_px and std_px must both have shape (K, 2); got {mean.shape} and {std.shape}")
+        raise InputError(f"mean_px and std_px must both have shape (K, 2); got {mean.shape} and {std.shape}")
     if not (np.all(np.isfinite(mean)) and np.all(np.isfinite(std))) or np.any(std < 0):
-        raise ValueError("mean_px must be finite and std_px finite and >= 0")
+        raise InputError("mean_px must be finite and std_px finite and >= 0")
     if int(max_patches) != max_patches or max_patches < 1:
-        raise ValueError(f"max_patches must be a positive integer; got {max_patches!r}")
+        raise InputError(f"max_patches must be a positive integer; got {max_patches!r}")
     height, width = int(image_shape[0]), int(image_shape[1])
     return mean, std, height // patch_size_px, width // patch_size_px, int(max_patches)
 

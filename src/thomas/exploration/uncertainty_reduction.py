@@ -61,6 +61,7 @@ import numba
 import numpy as np
 from scipy.special import entr
 
+from thomas.errors import InputError
 from thomas.exploration.base import CandidatePatches, ExplorationStrategy, register_strategy
 from thomas.learning.memory import check_smoothing, smoothed_probabilities
 
@@ -81,7 +82,7 @@ def _as_inputs(visual_proba, counts, smoothing):
     counts = np.asarray(counts, dtype=np.float64)
     alpha = check_smoothing(smoothing)
     if visual.ndim != 2 or counts.ndim != 2 or visual.shape[0] != counts.shape[0]:
-        raise ValueError(
+        raise InputError(
             f"visual_proba (n, J) and counts (n, K) must share n; got {visual.shape} and "
             f"{counts.shape}"
         )
