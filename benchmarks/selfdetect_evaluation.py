@@ -10,9 +10,9 @@ self feature was declared, median over the self features that were declared.
 
 Run:  MUJOCO_GL=egl .venv/bin/python benchmarks/selfdetect_evaluation.py --seeds 20 --duration 60
 (``--tracking projected`` by default: image tracking renders every frame and is ~100x slower;
-``--joint-probability 1`` records the babbling of earlier versions, every command setting all five
-joints, default 0.6 = :data:`thomas.sim.babbling.ROBOT_JOINT_PROBABILITY`; ``--window-s 0`` the
-per-frame movement variable M.)
+``--joint-probability 0.6`` lets every command set a random subset of the joints, each with
+probability 0.6; default :data:`thomas.sim.babbling.ROBOT_JOINT_PROBABILITY` = 1, all five;
+``--window-s 0`` the per-frame movement variable M.)
 """
 
 from __future__ import annotations

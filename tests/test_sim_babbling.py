@@ -70,19 +70,31 @@ def test_commands_are_sent_on_frames_by_the_schedule(run):
     assert np.allclose(sent * run.fps, np.round(sent * run.fps), atol=1e-9)
     gaps = np.diff(sent)
     assert gaps.min() >= MIN_GAP_S - 1.0 / run.fps and gaps.max() <= MAX_GAP_S + 1.0 / run.fps
-    per_command = run.commands.groupby("t").size()
-    assert per_command.between(1, 5).all()  # a random subset of the joints, never none
-    assert per_command.min() < 5  # (the default sets each joint with probability 0.6)
+    assert (run.commands.groupby("t").size() == 5).all()  # the default sets all five joints
+
+
+def test_recording_with_joint_subsets_logs_only_the_joints_set():
+    pytest.importorskip("mujoco")
+    from thomas.experiments.babbling import record_babbling
+
+    subsets = record_babbling(20.0, 30.0, seed=4, tracking="projected", joint_probability=0.6)
+    per_command = subsets.commands.groupby("t").size()
+    assert per_command.between(1, 5).all() and per_command.min() < 5
+    assert set(subsets.commands["joint"]) == {"waist", "shoulder", "elbow", "wrist_pitch", "wrist_roll"}
+    # the schedule is the robot's, whatever it sets: the same command times as with all joints
+    full = record_babbling(20.0, 30.0, seed=4, tracking="projected", joint_probability=1.0)
+    np.testing.assert_array_equal(np.unique(subsets.commands["t"]), np.unique(full.commands["t"]))
 
 
 def test_babbler_sets_a_random_subset_and_keeps_the_other_goals():
-    from thomas.sim.babbling import ROBOT_BABBLE_HIGH, ROBOT_BABBLE_LOW, ROBOT_JOINT_PROBABILITY, Babbler
+    from thomas.sim.babbling import ROBOT_BABBLE_HIGH, ROBOT_BABBLE_LOW, Babbler
     from thomas.sim.world import JOINTS
 
+    probability = 0.6
     times = draw_command_times(4000.0, np.random.default_rng(2))
     start = 0.5 * (ROBOT_BABBLE_LOW + ROBOT_BABBLE_HIGH)
     robot = Babbler(times, ROBOT_BABBLE_LOW, ROBOT_BABBLE_HIGH, np.random.default_rng(3), start,
-                    joint_probability=ROBOT_JOINT_PROBABILITY)
+                    joint_probability=probability)
     previous = robot.move.goal.copy()
     set_counts = np.zeros(len(JOINTS))
     sizes = []
@@ -98,13 +110,13 @@ def test_babbler_sets_a_random_subset_and_keeps_the_other_goals():
         sizes.append(chosen.sum())
         previous = goal.copy()
     # each joint: Bernoulli(0.6) conditioned on "not all five unset" (the empty draw sets one of five)
-    p_all_unset = (1 - ROBOT_JOINT_PROBABILITY) ** len(JOINTS)
-    expected = ROBOT_JOINT_PROBABILITY + p_all_unset / len(JOINTS)
+    p_all_unset = (1 - probability) ** len(JOINTS)
+    expected = probability + p_all_unset / len(JOINTS)
     for count in set_counts:
         assert stats.binomtest(int(count), len(times), expected).pvalue > 0.001
     # joints are set independently of each other: subset sizes ~ Binomial(5, 0.6), 0 -> 1
     observed = np.bincount(sizes, minlength=6)[1:]
-    probability = stats.binom.pmf(np.arange(1, 6), len(JOINTS), ROBOT_JOINT_PROBABILITY)
+    probability = stats.binom.pmf(np.arange(1, 6), len(JOINTS), probability)
     probability[0] += p_all_unset
     assert stats.chisquare(observed, probability * len(times)).pvalue > 0.001
     with pytest.raises(ValueError, match="joint_probability"):

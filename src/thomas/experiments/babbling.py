@@ -140,9 +140,9 @@ def record_babbling(duration_s: float = 60.0, fps: float = 30.0, seed: int = 0, 
     joint_probability : float
         Each command sets each joint with this probability (at least one joint;
         :class:`thomas.sim.babbling.Babbler`); default
-        :data:`~thomas.sim.babbling.ROBOT_JOINT_PROBABILITY` = 0.6, so that which joints move a
-        marker is identifiable from timing; 1.0 = all five joints at every command (the
-        recordings of earlier versions).
+        :data:`~thomas.sim.babbling.ROBOT_JOINT_PROBABILITY` = 1.0, all five joints at every
+        command (the recordings of earlier versions); below 1 the timing of a marker's motion
+        also tells which joints carry it (measured in ``docs/selfdetect.md``).
 
     Returns
     -------

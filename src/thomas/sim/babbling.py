@@ -21,10 +21,13 @@ from thomas.sim.world import JOINTS
 #: Default schedule: command gaps uniform in [MIN_GAP_S, MAX_GAP_S] (s).
 MIN_GAP_S, MAX_GAP_S = 0.8, 2.5
 #: Probability that a robot's babbling command sets a given joint (each joint independently; at
-#: least one per command). Below 1 the timing of a marker's motion tells which joints carry it:
-#: with all five joints in every command only the sizes of the target changes can (see
-#: docs/selfdetect.md, which joints).
-ROBOT_JOINT_PROBABILITY = 0.6
+#: least one per command). Default 1: all five joints at every command. Below 1 the timing of a
+#: marker's motion also tells which joints carry it, but each marker moves after fewer commands:
+#: measured (docs/selfdetect.md, which joints), 0.6 gave about the same share of (marker, joint)
+#: pairs right on the declared markers (0.835 against 0.822 in 60 s, 0.921 against 0.909 in
+#: 180 s) and fewer markers declared self (0.857 against 0.921 in 60 s), so fewer pairs right
+#: over all the robot's markers.
+ROBOT_JOINT_PROBABILITY = 1.0
 #: Duration of a commanded move (s); must stay below MIN_GAP_S for the arm to come to rest.
 MOVE_DURATION_S = 0.6
 #: Babbling boxes (rad), JOINTS order, chosen to keep the markers in the eye_wide view.
