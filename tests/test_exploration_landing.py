@@ -64,3 +64,16 @@ def test_ring_score_is_the_buzzer_rate_with_the_visual_prior_worth_one_press():
 def test_a_non_finite_mean_with_a_finite_std_is_refused(mean):
     with pytest.raises(ValueError, match="mean_px must be finite"):
         landing_distribution(np.array([mean]), np.array([[1.0, 1.0]]), (100, 120))
+
+
+def test_concatenation_equals_the_distribution_of_the_stacked_behaviours():
+    rng = np.random.default_rng(4)
+    shape = (120, 160)
+    first_mean = rng.uniform([0, 0], [160, 120], (30, 2))
+    second_mean = np.vstack([first_mean[:3] + 0.5, rng.uniform([0, 0], [160, 120], (7, 2))])
+    first_std, second_std = rng.uniform(0.5, 15, (30, 2)), rng.uniform(0.5, 15, (10, 2))
+    joined = landing_distribution(first_mean, first_std, shape).concatenate(
+        landing_distribution(second_mean, second_std, shape))
+    stacked = landing_distribution(np.vstack([first_mean, second_mean]), np.vstack([first_std, second_std]), shape)
+    for name in ("indptr", "positions", "probability", "outside", "patches"):
+        np.testing.assert_array_equal(getattr(joined, name), getattr(stacked, name), err_msg=name)

@@ -162,12 +162,12 @@ class ButtonLearner:
             return self._random_decision(behaviours[0], predicted[0], std_px[0])
         index = np.flatnonzero(inside)
         if self.config.landing == "distribution" and strategy.ranks_candidates:
-            n_drawn = n_candidates
+            landing = self._landing(predicted[index], std[index])
             if self.config.refined_candidates > 0:
-                behaviours, predicted, std, std_px, index = self._refine(
-                    strategy, rng, behaviours, index, predicted, std, std_px)
-            return self._landing_decision(strategy, rng, behaviours, index, predicted, std, std_px,
-                                          n_drawn)
+                behaviours, predicted, std_px, index, landing = self._refine(
+                    strategy, rng, behaviours, index, predicted, std, std_px, landing)
+            return self._landing_decision(strategy, rng, behaviours, index, predicted, std_px, landing,
+                                          n_candidates)
         patches = (y[index].astype(np.int64) // PATCH_SIZE_PX) * self.cols + (
             x[index].astype(np.int64) // PATCH_SIZE_PX
         )
@@ -190,41 +190,41 @@ class ButtonLearner:
             "score": score, "landing_p_chosen": np.nan, **_strategy_state(strategy),
         }
 
-    def _landing_candidates(self, predicted, std):
-        """Pr(q | b) of the given predictions and the candidate set S it spans."""
-        landing = landing_distribution(predicted, std, (self.height, self.width),
-                                       patch_size_px=PATCH_SIZE_PX)
-        patches = landing.patches
-        buzzer = self.visual_buzzer_probability(patches)
-        candidates = CandidatePatches(patches, np.column_stack([1.0 - buzzer, buzzer]),
-                                      self.memory.counts(patches), self.memory.smoothing)
-        return landing, candidates
+    def _landing(self, predicted, std):
+        """Pr(q | b) of the given predictions (pixels), shape (K, 2) each."""
+        return landing_distribution(predicted, std, (self.height, self.width), patch_size_px=PATCH_SIZE_PX)
 
-    def _refine(self, strategy, rng, behaviours, index, predicted, std, std_px):
+    def _candidates(self, patches) -> CandidatePatches:
+        """The candidate set S = ``patches`` with the visual model's and the memory's view of it."""
+        buzzer = self.visual_buzzer_probability(patches)
+        return CandidatePatches(patches, np.column_stack([1.0 - buzzer, buzzer]),
+                                self.memory.counts(patches), self.memory.smoothing)
+
+    def _refine(self, strategy, rng, behaviours, index, predicted, std, std_px, landing):
         """Local refinement (:mod:`thomas.buttons.refinement`): N more candidates around the ones
-        the strategy itself scores best (side-effect free: :meth:`behaviour_scores`); returns
-        the K + N behaviours with their predictions and the positions of those inside the image."""
-        landing, candidates = self._landing_candidates(predicted[index], std[index])
-        elites = index[elite_positions(strategy.behaviour_scores(candidates, landing))]
+        the strategy itself scores best (side-effect free: :meth:`behaviour_scores`). Returns the
+        K + N behaviours, their predictions, the positions of those inside the image and their
+        landing distributions (the K candidates' are reused, not recomputed)."""
+        elites = index[elite_positions(strategy.behaviour_scores(self._candidates(landing.patches), landing))]
         new = refine_behaviours(behaviours[elites], self.config.refined_candidates,
                                 self.action_low, self.action_high, self.free, rng)
         new_predicted, new_std = self.forward_model.predict(new[:, self.free], return_confidence=True)
-        behaviours = np.vstack([behaviours, new])
-        predicted = np.vstack([predicted, new_predicted])
-        std = np.vstack([std, new_std])
-        std_px = np.hypot(std[:, 0], std[:, 1])
-        x, y = predicted[:, 0], predicted[:, 1]
-        inside = (x >= 0) & (x < self.width) & (y >= 0) & (y < self.height)
-        return behaviours, predicted, std, std_px, np.flatnonzero(inside)
+        x, y = new_predicted[:, 0], new_predicted[:, 1]
+        inside = np.flatnonzero((x >= 0) & (x < self.width) & (y >= 0) & (y < self.height))
+        if inside.size:
+            landing = landing.concatenate(self._landing(new_predicted[inside], new_std[inside]))
+        return (np.vstack([behaviours, new]), np.vstack([predicted, new_predicted]),
+                np.concatenate([std_px, np.hypot(new_std[:, 0], new_std[:, 1])]),
+                np.concatenate([index, behaviours.shape[0] + inside]), landing)
 
-    def _landing_decision(self, strategy, rng, behaviours, index, predicted, std, std_px,
+    def _landing_decision(self, strategy, rng, behaviours, index, predicted, std_px, landing,
                           n_drawn) -> dict:
         """Step 5 with Pr(q | b): S = the patches the K behaviours may land in; the behaviour with
         the best expected score is chosen, and its most probable patch is the chosen patch.
         Behaviours from position ``n_drawn`` on are refined ones (``refined_choice``)."""
-        landing, candidates = self._landing_candidates(predicted[index], std[index])
         patches = landing.patches
-        buzzer = self.visual_buzzer_probability(patches)
+        candidates = self._candidates(patches)
+        buzzer = candidates.visual_proba[:, 1]
         choice, score = strategy.choose(candidates, rng, landing)
         chosen = int(index[choice])
         mode_position = int(landing.positions[landing.indptr[choice]])

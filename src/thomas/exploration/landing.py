@@ -107,6 +107,19 @@ class LandingDistribution:
         """The most probable patch (index p, not position) of every behaviour, shape (K,)."""
         return self.patches[self.positions[self.indptr[:-1]]]
 
+    def concatenate(self, other: "LandingDistribution") -> "LandingDistribution":
+        """The K + K' behaviours of ``self`` then ``other`` over the union of their patches.
+
+        Each behaviour's distribution does not depend on the others, so this equals
+        :func:`landing_distribution` of the stacked inputs (tested) without recomputing ``self``.
+        """
+        flat = np.concatenate([self.patches[self.positions], other.patches[other.positions]])
+        patches = np.union1d(self.patches, other.patches).astype(np.int64)
+        indptr = np.concatenate([self.indptr, other.indptr[1:] + self.indptr[-1]]).astype(np.int64)
+        return LandingDistribution(indptr, np.searchsorted(patches, flat).astype(np.int64),
+                                   np.concatenate([self.probability, other.probability]),
+                                   np.concatenate([self.outside, other.outside]), patches)
+
 
 def _validate(mean_px, std_px, image_shape, patch_size_px, max_patches):
     mean = np.ascontiguousarray(mean_px, dtype=np.float64)
