@@ -15,7 +15,14 @@ checkpoint (25/50/100/150/200 training pushes):
   image, over the panel's board only, and within buttons (cap vs housing);
 * pushes to the first reliable press (median over the runs that reached one, and how many did)
   and, for ``uncertainty_then_exploit``, the push at which it switched;
-* paired (same seed) differences against ``random`` with a Wilcoxon signed-rank test.
+* paired (same seed) differences against ``random`` and against ``exploitation`` with a Wilcoxon
+  signed-rank test (a spec with overrides is paired with the baseline run under the same overrides
+  where there is one: ``random:n_refined_candidates=100``).
+
+``--diagnose`` instead writes ``OUT/diagnosis.md``: where each run's training presses landed on its
+own panel (cap, housing, plain board), the final visual model's board AUC on the first novel panel
+split into caps vs plain board and caps vs housing, and the board AUC that the visual model reaches
+when trained on every board patch of the training panel with its true label (the ceiling).
 
 Mean and 95 % CI are Student-t intervals over seeds. The tables are written to ``OUT/table.md``,
 the success curves of all strategies to ``OUT/fig6_strategies.png``, one row per run to
