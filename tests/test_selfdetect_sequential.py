@@ -308,3 +308,21 @@ def test_empirical_gaps_from_two_command_times_is_their_one_gap():
     law = EmpiricalGaps.from_times(np.array([0.5, 2.0, 2.0]))  # distinct times 0.5 and 2.0
     assert law.gaps_s == (1.5,)
     assert np.all(law.sample_gaps(5, np.random.default_rng(0)) == 1.5)
+
+
+def test_weak_marker_at_a_high_frame_rate_is_declared_with_m_on_a_fixed_time_scale():
+    """The benchmark's arm0 of a 6-joint arm at 59 fps: a few pixels per reach spread over many
+    frames, below the per-frame threshold, so the per-frame M never declared it; M over 0.1 s does."""
+    from thomas.selfdetect import MovementThreshold
+
+    recording = synthetic_recording(40038, n_arm=6, schedule=UniformGaps(0.8, 2.5))
+    assert recording.fps > 55
+    decided = {}
+    for window_s in (0.0, 0.1):
+        detector = SelfDetector(test="schedule-redraw", law=recording.law, estimate_delay=False, joints=False,
+                                threshold=MovementThreshold(window_s=window_s))
+        detector.fit(recording.commands, recording.tracks)
+        decided[window_s] = {r.feature for r in detector.results_ if r.decision == "self"}
+    selves = {f for f, is_self in recording.is_self.items() if is_self}
+    assert "arm0" not in decided[0.0]
+    assert decided[0.1] == selves
