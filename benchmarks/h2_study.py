@@ -48,6 +48,12 @@ CONTROL_SAMPLING = {  # measure -> (points, noise, noise options), as registered
     "auc_mean": (20, "gaussian", {}),
     "h_m_given_v_bits": (100, "ar1", {"phi": 0.9}),
 }
+POST_HOC_CONTROLS = {  # added after the first results, not registered: success rose to a ceiling
+    "success_rate (levels 0.3 -> 1.0, post hoc)": (20, "binomial", {"trials": 10, "low": 0.3, "high": 1.0}),
+}
+"""Smooth controls at the levels of the data (median success 0.3 at push 5, 1.0 from push 35):
+binomial noise vanishes at the ceiling, which a control between the generator's default levels
+does not have."""
 SMOOTH_KINDS = ("exponential", "power", "linear")
 NULL_STUDIES = 200
 NULL_RUNS = 100
@@ -72,7 +78,7 @@ def detector_controls(seed: int = 0) -> pd.DataFrame:
 
     rng = np.random.default_rng(seed)
     rows = []
-    for measure, (points, noise, options) in CONTROL_SAMPLING.items():
+    for measure, (points, noise, options) in {**CONTROL_SAMPLING, **POST_HOC_CONTROLS}.items():
         direction = "fall" if REPRESENTATION.get(measure) == "fall" else "rise"
         for kind in SMOOTH_KINDS:
             curves, _ = curve_collection(kind, CONTROL_CURVES, n_steps=points, noise=noise,
@@ -189,6 +195,8 @@ def main() -> None:
     parser.add_argument("--workers", type=int, default=2)
     parser.add_argument("--analyse-only", action="store_true")
     parser.add_argument("--controls", action="store_true", help="also (re)compute the matched controls")
+    parser.add_argument("--controls-only-detector", action="store_true",
+                        help="with --controls: only the detector's (seconds), not the lag null (~1 min)")
     args = parser.parse_args()
     if not args.analyse_only:
         run_sweep_from_spec(args.runs, args.workers)
@@ -200,6 +208,8 @@ def main() -> None:
         controls = detector_controls()
         write_csv_atomic(controls, args.out / "controls.csv")
         print(controls.to_string(), flush=True)
+        if args.controls_only_detector:
+            return
         null = lag_null()
         write_csv_atomic(null, args.out / "lag_null.csv")
         print(f"lag null: {len(null)} studies, CI excludes 0 in {null.excludes_zero.mean():.3f}; median "
