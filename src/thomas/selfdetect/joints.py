@@ -35,7 +35,7 @@ other joints*.
   randomisation test) when joint ``j``'s (commanded, target) pairs are exchangeable across those
   commands and independent of the other joints -- true for babbling that picks joints and targets
   independently at random (the synthetic recordings; the simulated world, which commands every
-  joint with a uniform random target). p-values are ``(k + 1) / (n + 1)``.
+  joint, or with ``joint_probability < 1`` a random subset, with uniform random targets). p-values are ``(k + 1) / (n + 1)``.
 * **Error control**: Benjamini-Hochberg at ``alpha`` over all (feature, joint) pairs tested
   (:func:`thomas.information.significance.correct`); only features already declared self are
   tested (the others get no joints).
