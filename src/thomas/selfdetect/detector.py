@@ -37,7 +37,7 @@ The **stream** (:meth:`SelfDetector.update`) tests them at ``n_looks`` pre-set *
 (:class:`LookSchedule`, 40 and 80 s), each at ``alpha / n_looks``: the union of the
 look-wise discoveries has FDR (and, with no self feature, P(any false self)) at most ``alpha``.
 Circular-shift p-values count the null in clusters of neighbouring shifts
-(:func:`declustered_p_values`): they cannot go below ``c / (n_null + c)`` (``c`` the cluster size,
+(:func:`thomas.information.significance.declustered_p_values`): they cannot go below ``c / (n_null + c)`` (``c`` the cluster size,
 about 0.1-0.3 s of shifts), which is why these decisions need 40-80 s.
 
 **The sequential test** (``schedule-redraw``) needs no looks: the stream and :meth:`fit` score the
@@ -201,7 +201,8 @@ class CircularShiftTest(IndependenceTest):
         Gamma tail beyond the largest null value (approximate; off by default).
     cluster_quantile : float or None
         p-values count the null in clusters of neighbouring shifts
-        (:func:`declustered_p_values`, clusters = runs above this quantile of the null; default
+        (:func:`thomas.information.significance.declustered_p_values`, clusters = runs above
+        this quantile of the null; default
         0.9); ``None``: the plain ``(k + 1) / (n + 1)``, whose tail is anti-conservative on
         recordings without self features (``docs/selfdetect.md``).
 
