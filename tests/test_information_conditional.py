@@ -155,7 +155,16 @@ def test_circular_shift_null_equals_explicitly_shifted_sources():
     observed = plain_cmi_bits(next_value, history, past)
     assert result.statistic == pytest.approx(observed, abs=1e-12)
     exceed = sum(value >= observed - 1e-12 for value in explicit)
-    assert result.p_value == pytest.approx((exceed + 1) / (len(explicit) + 1), abs=1e-15)
+    plain = transfer_entropy_test(source, target, k, l, delay, min_shift=8, cluster_quantile=None)
+    assert plain.p_value == pytest.approx((exceed + 1) / (len(explicit) + 1), abs=1e-15)
+    # declustered (default): clusters = runs of consecutive null shifts above the null's 0.9 quantile
+    level = np.quantile(explicit, 0.9)
+    above = [value > level for value in explicit]
+    runs = sum(1 for i, flag in enumerate(above) if flag and (i == 0 or not above[i - 1]))
+    cluster = max(1.0, sum(above) / max(runs, 1))
+    assert cluster > 1.0  # neighbouring shifts of an autocorrelated source give near-copies
+    assert result.p_value == pytest.approx((exceed + cluster) / (len(explicit) + cluster), abs=1e-12)
+    assert result.p_value >= plain.p_value
     assert result.n_null == len(explicit)
 
 
@@ -232,6 +241,8 @@ def test_bad_input():
         transfer_entropy_test(x, x, test="schedule-redraw")
     with pytest.raises(InputError, match="unknown correction 'fdr'"):
         transfer_entropy_test(x, x, correction="fdr")
+    with pytest.raises(InputError, match=r"cluster_quantile must be in \(0, 1\) or None, got 1.5"):
+        transfer_entropy_test(x, x, cluster_quantile=1.5)
     with pytest.raises(InputError, match="target_mask must have the shape"):
         transfer_entropy(x, x, target_mask=np.ones(5, dtype=bool))
 

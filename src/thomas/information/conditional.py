@@ -61,10 +61,12 @@ from thomas.information.mutual_information import (
     validate_codes,
 )
 from thomas.information.significance import (
+    DEFAULT_CLUSTER_QUANTILE,
     ScheduleRedrawNull,
     _default_min_shift,
     circular_shift_mi,
     correct,
+    declustered_p_values,
     resampling_p_values,
 )
 
@@ -440,6 +442,7 @@ def transfer_entropy_test(
     *,
     test: str = "circular-shift",
     min_shift: int | None = None,
+    cluster_quantile: float | None = DEFAULT_CLUSTER_QUANTILE,
     redraw: Callable[[np.random.Generator], Any] | None = None,
     n_redraws: int = 200,
     seed: int | np.random.Generator | None = None,
@@ -471,6 +474,11 @@ def transfer_entropy_test(
     test : {"circular-shift", "schedule-redraw"}
     min_shift : int, optional
         Circular shift: smallest shift used, default ``max(1, M // 20)``.
+    cluster_quantile : float or None
+        Circular shift: p-values count the null in clusters of neighbouring shifts
+        (:func:`thomas.information.significance.declustered_p_values`, clusters = runs above this
+        quantile of the null; default 0.9), because neighbouring shifts give nearly the same
+        statistic; ``None``: the plain ``(k + 1) / (n + 1)``, whose tail is anti-conservative.
     redraw : callable ``(numpy.random.Generator) -> source``, optional
         Schedule redraw: required. With ``source_mask``, the mask is kept for re-drawn sources.
     n_redraws : int
@@ -493,6 +501,8 @@ def transfer_entropy_test(
     if test not in TE_TESTS:
         raise InputError(f"unknown transfer-entropy test {test!r}; valid: {', '.join(TE_TESTS)}")
     correct(np.zeros(0), correction, alpha)  # checks the name and alpha before any work
+    if cluster_quantile is not None and not 0.0 < cluster_quantile < 1.0:
+        raise InputError(f"cluster_quantile must be in (0, 1) or None, got {cluster_quantile!r}")
     embedding = _embed(source, target, k, l, delay, source_mask, target_mask)
     plugin = get_estimator("plugin")
     if test == "circular-shift":
@@ -511,7 +521,12 @@ def transfer_entropy_test(
         null = ScheduleRedrawNull(redraw, n_redraws, seed).null(statistic)
         null = np.moveaxis(null, 0, -1).reshape(observed.shape + (-1,))
     testable = np.isfinite(observed)
-    p = np.where(testable, resampling_p_values(np.nan_to_num(observed), null), 1.0)
+    if test == "circular-shift" and cluster_quantile is not None:
+        flat = declustered_p_values(np.nan_to_num(observed).reshape(-1), null.reshape(-1, null.shape[-1]),
+                                    cluster_quantile)
+        p = np.where(testable, flat.reshape(observed.shape), 1.0)
+    else:
+        p = np.where(testable, resampling_p_values(np.nan_to_num(observed), null), 1.0)
     reject, adjusted = correct(p.reshape(-1), correction, alpha)
     return TransferEntropyResult(
         statistic=_scalar(_shape_pairs(observed, embedding)),
