@@ -308,7 +308,9 @@ def selfdetect(
     commands: str = typer.Argument(..., help="commands.csv (t,joint,target), or an .mcap file / ROS 2 bag."),
     tracks: str = typer.Argument(None, help="tracks.csv (t,feature,x,y); not needed for .mcap / bags."),
     test: str = typer.Option("circular-shift", "--test",
-                             help="circular-shift | schedule-redraw | g-test | p-star | transfer-entropy."),
+                             help="circular-shift | schedule-redraw | g-test | p-star | transfer-entropy "
+                             "(g-test and transfer-entropy are not within alpha on autocorrelated "
+                             "frames: for comparison; see docs/selfdetect.md)."),
     alpha: float = typer.Option(0.05, "--alpha", help="False discovery rate (Benjamini-Hochberg)."),
     correction: str = typer.Option("bh", "--correction", help="bh (FDR) | holm (family-wise error)."),
     as_json: bool = typer.Option(False, "--json", help="Print JSON instead of a table."),
