@@ -207,8 +207,9 @@ def test_decision_invariant_under_affine_changes_of_value_and_time(scale, shift,
         base = detector.detect_curve(steps, curve)
         moved = detector.detect_curve(step_shift + step_scale * steps, shift + sign * scale * curve)
         assert moved.transition == base.transition
-        # a large shift over a small scale cancels digits in the residual sums: allow 1e-4 relative
-        assert moved.delta_bic == pytest.approx(base.delta_bic, abs=1e-4 * (1 + abs(base.delta_bic)))
+        # the fit centres each curve, so a large shift over a small scale (91 + 1e-3 x curve: 5 digits)
+        # costs no more than rounding; before centring this case was 1.2e-4 relative off
+        assert moved.delta_bic == pytest.approx(base.delta_bic, abs=1e-8 * (1 + abs(base.delta_bic)))
         if base.transition:
             assert moved.onset == pytest.approx(step_shift + step_scale * base.onset, rel=1e-9,
                                                 abs=1e-6 * step_scale)

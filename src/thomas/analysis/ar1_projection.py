@@ -94,16 +94,20 @@ def fit_shapes(
         raise ValueError(f"basis has {n} points but curves have {curves.shape[1]}")
     if n < 4:
         raise ValueError(f"need at least 4 points per curve, got {n}")
+    # Every model has the free level a, so a constant per curve changes nothing but a; fitting the
+    # centred curves keeps the cross products free of the cancellation a large offset over a small
+    # signal would cause (e.g. values 91 + 1e-3 x curve).
+    offset = curves.mean(axis=1)
+    curves = curves - offset[:, None]
     chunk = max(1, CHUNK_ELEMENTS // max(n_shapes, 1))
     parts = [
         _fit_chunk(basis, curves[start : start + chunk], np.asarray(phis, float), keep_profile)
         for start in range(0, n_curves, chunk)
     ]
-    if len(parts) == 1:
-        return parts[0]
     fields = {}
     for name in ("loglik", "index", "phi", "level", "amplitude", "sigma"):
         fields[name] = np.concatenate([getattr(p, name) for p in parts])
+    fields["level"] = fields["level"] + offset
     profile = np.concatenate([p.profile for p in parts], axis=1) if keep_profile else None
     return ProjectionFit(profile=profile, **fields)
 
