@@ -1,6 +1,7 @@
 """The full demo end to end on tiny settings: every stage runs and the report names its figures."""
 
 import json
+import re
 
 import numpy as np
 import pandas as pd
@@ -34,6 +35,9 @@ def test_report_has_all_three_stages_and_embeds_every_figure(demo):
         assert (out / relative).read_bytes()[:8] == PNG_SIGNATURE, relative
         assert f"]({relative})" in text, relative
     assert not list(out.rglob(".*.tmp")), "temporary files left behind"
+    # every placeholder of the report's prose was filled in (no literal "{...}" left)
+    assert "{" not in text.split("## 2.")[0], "unformatted placeholder in the self-detection section"
+    assert re.search(r"Correct on \d+ of \d+ decided features \(\d+ undecided\)", text)
 
 
 def test_babbling_files_agree_with_each_other_and_the_settings(demo):

@@ -62,8 +62,10 @@ class DemoSettings:
 def _selfdetect_stage(settings: DemoSettings, out: Path) -> dict:
     """Babble in the MuJoCo world, record it, and decide which features are self."""
     from thomas.experiments.babbling import record_babbling
-    from thomas.selfdetect.detector import SelfDetector
+    from thomas.selfdetect.detector import SelfDetector, make_test
     from thomas.selfdetect.figure import plot_evidence
+    from thomas.selfdetect.schedule import UniformGaps
+    from thomas.sim.babbling import MAX_GAP_S, MIN_GAP_S
 
     out.mkdir(parents=True, exist_ok=True)
     run = record_babbling(
@@ -71,7 +73,12 @@ def _selfdetect_stage(settings: DemoSettings, out: Path) -> dict:
         tracking="image", mcap_path=out / "babbling.mcap",
     )
     run.write_csv(out)
-    detector = SelfDetector(seed=settings.seed).fit(run.commands, run.tracks)
+    # the robot knows the law it babbles by (gaps uniform on [MIN_GAP_S, MAX_GAP_S]), so the exact,
+    # anytime-valid schedule-redraw test decides each feature as soon as the evidence allows
+    detector = SelfDetector(
+        test=make_test("schedule-redraw", law=UniformGaps(MIN_GAP_S, MAX_GAP_S), seed=settings.seed),
+        seed=settings.seed,
+    ).fit(run.commands, run.tracks)
     plot_evidence(detector, out / "evidence.png")
     rows = []
     for result in detector.results_:
@@ -153,7 +160,8 @@ def _report(settings: DemoSettings, selfdetect: dict, buttons: dict, phase: dict
         f"The robot babbled for {settings.babbling_s:g} s at {settings.fps:g} frames/s in the MuJoCo "
         "world (its own markers, a second arm babbling on its own schedule, static markers); markers "
         "were tracked by colour in the rendered camera images. Test: "
-        f"MI + circular shift, Benjamini-Hochberg FDR. Correct on {correct} of {len(decided)} decided "
+        "MI with the anytime-valid schedule-redraw test (the robot knows the law it babbles by; "
+        f"decided_at_s = when a feature was declared self). Correct on {correct} of {len(decided)} decided "
         f"features ({len(features) - len(decided)} undecided).",
         "",
         markdown_table(features, ["feature", "truth", "decision", "mi_bits", "p_value", "n_frames",
