@@ -154,10 +154,8 @@ class ButtonLearner:
         )
         if self.n_forward_samples < MIN_FORWARD_MODEL_SAMPLES:
             return self._random_decision(behaviours[0])
-        predicted, std = self.forward_model.predict(behaviours[:, self.free], return_confidence=True)
-        std_px = np.hypot(std[:, 0], std[:, 1])
+        predicted, std, std_px, inside = self._predict(behaviours)
         x, y = predicted[:, 0], predicted[:, 1]
-        inside = (x >= 0) & (x < self.width) & (y >= 0) & (y < self.height)
         if not inside.any():
             return self._random_decision(behaviours[0], predicted[0], std_px[0])
         index = np.flatnonzero(inside)
@@ -190,6 +188,14 @@ class ButtonLearner:
             "score": score, "landing_p_chosen": np.nan, **_strategy_state(strategy),
         }
 
+    def _predict(self, behaviours):
+        """The forward model's press locations for ``behaviours`` (B, d): mean and std per output
+        (pixels, (B, 2) each), the std's length (B,) and whether the mean is inside the image (B,)."""
+        predicted, std = self.forward_model.predict(behaviours[:, self.free], return_confidence=True)
+        x, y = predicted[:, 0], predicted[:, 1]
+        inside = (x >= 0) & (x < self.width) & (y >= 0) & (y < self.height)
+        return predicted, std, np.hypot(std[:, 0], std[:, 1]), inside
+
     def _landing(self, predicted, std):
         """Pr(q | b) of the given predictions (pixels), shape (K, 2) each."""
         return landing_distribution(predicted, std, (self.height, self.width), patch_size_px=PATCH_SIZE_PX)
@@ -208,13 +214,12 @@ class ButtonLearner:
         elites = index[elite_positions(strategy.behaviour_scores(self._candidates(landing.patches), landing))]
         new = refine_behaviours(behaviours[elites], self.config.refined_candidates,
                                 self.action_low, self.action_high, self.free, rng)
-        new_predicted, new_std = self.forward_model.predict(new[:, self.free], return_confidence=True)
-        x, y = new_predicted[:, 0], new_predicted[:, 1]
-        inside = np.flatnonzero((x >= 0) & (x < self.width) & (y >= 0) & (y < self.height))
+        new_predicted, new_std, new_std_px, inside = self._predict(new)
+        inside = np.flatnonzero(inside)
         if inside.size:
             landing = landing.concatenate(self._landing(new_predicted[inside], new_std[inside]))
         return (np.vstack([behaviours, new]), np.vstack([predicted, new_predicted]),
-                np.concatenate([std_px, np.hypot(new_std[:, 0], new_std[:, 1])]),
+                np.concatenate([std_px, new_std_px]),
                 np.concatenate([index, behaviours.shape[0] + inside]), landing)
 
     def _landing_decision(self, strategy, rng, behaviours, index, predicted, std_px, landing,
