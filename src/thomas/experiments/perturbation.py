@@ -48,7 +48,7 @@ import numpy as np
 import pandas as pd
 
 from thomas.errors import InputError
-from thomas.experiments.sweep import register_experiment
+from thomas.experiments.sweep import config_options, register_experiment
 
 __all__ = [
     "PROBE",
@@ -415,14 +415,6 @@ def memory_evidence(recording: ProbeRecording, times_s: np.ndarray, window_s: fl
                              detector_options=detector_options)
 
 
-def _options(config: dict, defaults: dict, experiment: str) -> dict:
-    unknown = sorted(set(config) - set(defaults))
-    if unknown:
-        raise InputError(f"{experiment}: unknown config key(s) {', '.join(unknown)}; valid: "
-                         f"{', '.join(sorted(defaults))}", option=unknown[0])
-    return {**defaults, **config}
-
-
 def _real(options: dict, key: str) -> float:
     """``options[key]`` as a float (NaN refused), else an InputError naming the key."""
     value = options[key]
@@ -451,7 +443,7 @@ def _window(options: dict) -> float:
 
 def _sweep_settings(config: dict) -> tuple[float, float, float]:
     """``(window_s, ramp_s, step_s)`` of a ``selfdetect_coupling_sweep`` config."""
-    options = _options(config, SWEEP_DEFAULTS, "selfdetect_coupling_sweep")
+    options = config_options(config, SWEEP_DEFAULTS, "selfdetect_coupling_sweep")
     window_s = _window(options)
     ramp_s = _real(options, "ramp_s")
     step_s = _real(options, "step_s")
@@ -505,7 +497,7 @@ def coupling_sweep(config: dict, seed: int) -> pd.DataFrame:
 def _move_settings(config: dict) -> dict:
     """The parsed ``selfdetect_move`` config: ``coupling``, ``perturbation``, ``window_s`` (inf
     for the cumulative detector), ``t0_s``, ``t1_s``, ``duration_s``, ``step_s``."""
-    options = _options(config, MOVE_DEFAULTS, "selfdetect_move")
+    options = config_options(config, MOVE_DEFAULTS, "selfdetect_move")
     kind = options["perturbation"]
     if kind not in PERTURBATIONS:
         raise InputError(f"perturbation must be one of {', '.join(PERTURBATIONS)}, got {kind!r}",

@@ -24,7 +24,7 @@ import pandas as pd
 
 from thomas.errors import InputError
 
-from thomas.experiments.sweep import register_experiment
+from thomas.experiments.sweep import config_options, register_experiment
 
 __all__ = [
     "FEATURE_CLASSES",
@@ -62,15 +62,6 @@ BUTTONS_STATE_METRICS = ("h_m_given_v_bits",)
 """Per-push columns taken as they are (states of the learner after the push, not outcomes)."""
 
 
-def _options(config: dict, defaults: dict, allowed: set[str], experiment: str) -> dict:
-    unknown = sorted(set(config) - set(defaults) - allowed)
-    if unknown:
-        valid = ", ".join(sorted(set(defaults) | allowed))
-        raise InputError(f"{experiment}: unknown config key(s) {', '.join(unknown)}; valid: {valid}",
-                         option=unknown[0])
-    return {**defaults, **config}
-
-
 def _number(options: dict, key: str, experiment: str, *, integer: bool = False, low: float = 0.0,
             low_open: bool = True) -> float:
     """``options[key]`` as a finite number above ``low`` (an integer if asked), else InputError."""
@@ -89,7 +80,7 @@ def _number(options: dict, key: str, experiment: str, *, integer: bool = False, 
 
 
 def _selfdetect_settings(config: dict) -> dict:
-    options = _options(config, SELFDETECT_DEFAULTS, set(), "selfdetect_evidence")
+    options = config_options(config, SELFDETECT_DEFAULTS, "selfdetect_evidence")
     for key in ("duration_s", "fps"):
         options[key] = _number(options, key, "selfdetect_evidence")
     options["n_points"] = _number(options, "n_points", "selfdetect_evidence", integer=True)
@@ -155,7 +146,7 @@ def _buttons_settings(config: dict, seed: int):
     """``(ButtonsConfig, window, checkpoint_every)`` of a ``buttons_curve`` config."""
     from thomas.buttons.config import ButtonsConfig
 
-    options = _options(config, BUTTONS_DEFAULTS, BUTTONS_CONFIG_FIELDS, "buttons_curve")
+    options = config_options(config, BUTTONS_DEFAULTS, "buttons_curve", BUTTONS_CONFIG_FIELDS)
     n_pushes = _number(options, "n_pushes", "buttons_curve", integer=True)
     window = _number(options, "window", "buttons_curve", integer=True)
     every = _number(options, "checkpoint_every", "buttons_curve", integer=True, low_open=False)

@@ -76,6 +76,7 @@ from thomas.io.lock import FolderLock
 __all__ = [
     "ExperimentFn",
     "register_experiment",
+    "config_options",
     "get_experiment",
     "available_experiments",
     "SweepSpec",
@@ -158,6 +159,34 @@ def _import_self_registering() -> None:
             importlib.import_module(module)
         except ImportError:  # an optional extra (e.g. mujoco) is missing
             continue
+
+
+def config_options(config: dict, defaults: dict, experiment: str, allowed: Iterable[str] = ()) -> dict:
+    """An experiment's config over its defaults, refusing keys it does not know.
+
+    Parameters
+    ----------
+    config : dict
+        The sweep's config of one run.
+    defaults : dict
+        The experiment's keys and their default values.
+    experiment : str
+        Name used in the error message.
+    allowed : iterable of str
+        Further keys accepted without a default.
+
+    Raises
+    ------
+    InputError
+        Naming the first unknown key (option) and listing the valid ones.
+    """
+    allowed = set(allowed)
+    unknown = sorted(set(config) - set(defaults) - allowed)
+    if unknown:
+        valid = ", ".join(sorted(set(defaults) | allowed))
+        raise InputError(f"{experiment}: unknown config key(s) {', '.join(unknown)}; valid: {valid}",
+                         option=unknown[0])
+    return {**defaults, **config}
 
 
 def check_configs(experiment: str, configs: Sequence[dict]) -> None:
