@@ -31,15 +31,20 @@ def test_kaplan_meier_by_hand_with_censored_runs():
     s2 = 2 / 3
     spread2 = Z95 * math.sqrt(1 / 12) / abs(math.log(s2))
     assert fit.lower[1] == pytest.approx(s2 ** math.exp(spread2), rel=1e-9)
-    # median interval: first time the upper limit is <= 1/2 / the lower limit is <= 1/2
-    first_upper = next((t for t, u in zip(fit.times, fit.upper) if u <= 0.5), None)
-    assert fit.median_lower == first_upper
-    assert fit.median_upper == next(t for t, lo in zip(fit.times, fit.lower) if lo <= 0.5)
+    # median interval: S = 1/2 inside the band from the first time the lower limit is <= 1/2
+    # to the first time the upper limit is
+    s1 = 5 / 6
+    lower1 = s1 ** math.exp(Z95 * math.sqrt(1 / 30) / abs(math.log(s1)))
+    assert fit.lower[0] == pytest.approx(lower1, rel=1e-9) and lower1 <= 0.5
+    assert fit.median_lower == 1.0
+    assert fit.upper[2] > 0.5  # 4/9 ** exp(-spread) with spread ~1.2
+    assert fit.median_upper == 5.0  # S = 0 there, and the band with it
 
 
 def test_mostly_censored_has_no_median_and_no_censoring_is_the_empirical_median():
     fit = kaplan_meier([10, 150, 150, 150], [True, False, False, False])
     assert fit.median is None and fit.median_upper is None
+    assert fit.median_lower == 10.0  # the band at 10 still contains 1/2
     np.testing.assert_allclose(fit.survival, [0.75])
     times = np.array([10, 25, 25, 50, 100, 150, 25])
     fit = kaplan_meier(times, np.ones(7, dtype=bool))

@@ -15,9 +15,10 @@ them. At the distinct event times :math:`t_1 < t_2 < \dots`, with :math:`d_i` ev
 The pointwise interval is the log(-log) one (it stays inside [0, 1]):
 :math:`\hat S^{\exp(\pm z\,\sigma/\log \hat S)}` with :math:`\sigma^2` the Greenwood sum above.
 The median is the first time with :math:`\hat S(t) \le 1/2`; its interval (Brookmeyer & Crowley,
-Biometrics 1982, in the form of inverting the pointwise band) runs from the first time the band's
-upper limit is <= 1/2 to the first time its lower limit is; None where that never happens within
-the data (the median, or its upper limit, is beyond the longest follow-up).
+Biometrics 1982, in the form of inverting the pointwise band: the times at which S(t) = 1/2 is
+inside the band) runs from the first time the band's lower limit is <= 1/2 to the first time its
+upper limit is; None where that never happens within the data (the median, or its upper limit,
+is beyond the longest follow-up).
 """
 
 from __future__ import annotations
@@ -111,8 +112,8 @@ def kaplan_meier(times, observed, *, confidence: float = 0.95) -> KaplanMeier:
     upper = np.where(survival <= 0.0, 0.0, upper)
     return KaplanMeier(event_times, at_risk, events, survival, lower, upper,
                        _first_at_or_below(event_times, survival),
-                       _first_at_or_below(event_times, upper),
                        _first_at_or_below(event_times, lower),
+                       _first_at_or_below(event_times, upper),
                        float(confidence), int(times.size), int((~observed).sum()))
 
 
