@@ -48,13 +48,15 @@ DEFAULT_PUSH_DEPTH = 1.0
 """Default fixed push depth (normalised; 1 = the deepest, stopped by the guarded move)."""
 
 
-def make_doorbell_env(panel_seed: int, **kwargs):
+def make_doorbell_env(panel_seed: int, panel_family: str = "classic", **kwargs):
     """The registered doorbell env (needs the ``sim`` extra: mujoco + gymnasium).
 
     Parameters
     ----------
     panel_seed : int
         Which panel (``thomas.sim.panel.generate_panel``); other seeds are novel panels.
+    panel_family : str
+        The panel family (``thomas.sim.panel.available_panel_families()``).
     **kwargs
         Passed to ``gymnasium.make``.
     """
@@ -62,7 +64,7 @@ def make_doorbell_env(panel_seed: int, **kwargs):
 
     import thomas.envs  # noqa: F401  (registers the ids)
 
-    return gymnasium.make(ENV_ID, panel_seed=panel_seed, **kwargs)
+    return gymnasium.make(ENV_ID, panel_seed=panel_seed, panel_family=panel_family, **kwargs)
 
 
 @dataclass(frozen=True)
@@ -103,6 +105,8 @@ class ButtonsConfig:
         scaled by |S|) stays below this (>= 0).
     switch_patience : int
         ``uncertainty_then_exploit``: consecutive decisions below the threshold (>= 1).
+    panel_family : str
+        Family of the training and novel panels (``thomas.sim.panel.available_panel_families()``).
     n_refined_candidates : int or None
         N >= 0 candidates drawn around the best-scoring ones of each landing-aware decision
         (:mod:`thomas.buttons.refinement`; training and evaluation decisions alike); 0 draws none.
@@ -126,8 +130,12 @@ class ButtonsConfig:
     switch_threshold_bits: float = DEFAULT_SWITCH_THRESHOLD_BITS
     switch_patience: int = DEFAULT_SWITCH_PATIENCE
     n_refined_candidates: int | None = None
+    panel_family: str = "classic"
 
     def __post_init__(self) -> None:
+        from thomas.sim.panel import panel_family
+
+        panel_family(self.panel_family)
         if self.push_depth is not None and not np.isfinite(self.push_depth):
             raise InputError(f"push_depth must be finite or None; got {self.push_depth!r}")
         if self.strategy not in available_strategies():

@@ -65,6 +65,9 @@ class DoorbellPanelEnv(gym.Env):
     panel_seed : int
         Seed of the generated panel (:func:`thomas.sim.panel.generate_panel`); a different
         seed gives a *novel* panel.  Ignored when ``panel`` is given.
+    panel_family : str
+        Which panel family the seed is drawn from
+        (:func:`thomas.sim.panel.available_panel_families`; ``"classic"`` by default).
     panel : PanelSpec, optional
         An explicit panel (validated).
     render_mode : {"rgb_array", None}
@@ -79,11 +82,12 @@ class DoorbellPanelEnv(gym.Env):
     metadata = {"render_modes": ["rgb_array"], "render_fps": 2}
 
     def __init__(self, panel_seed: int = 0, panel: PanelSpec | None = None, render_mode: str | None = None,
-                 detector: BuzzerDetector | None = None, mcap_path=None) -> None:
+                 detector: BuzzerDetector | None = None, mcap_path=None, panel_family: str = "classic") -> None:
         if render_mode not in (None, "rgb_array"):
             raise ValueError(f"render_mode must be None or 'rgb_array' (headless), got {render_mode!r}")
         self.render_mode = render_mode
-        self.panel = (panel.validate() if panel is not None else generate_panel(int(panel_seed)))
+        self.panel_family = panel_family
+        self.panel = (panel.validate() if panel is not None else generate_panel(int(panel_seed), panel_family))
         self.world = World(panel=self.panel)
         self.camera = EyeCamera(self.world, "eye")
         self.controller = PushController(self.world)

@@ -24,6 +24,7 @@ import colorsys
 import json
 import math
 import xml.etree.ElementTree as ET
+from abc import ABC, abstractmethod
 from dataclasses import asdict, dataclass, field
 from os import PathLike
 
@@ -202,20 +203,87 @@ def _check_colour(rgb, name: str, fail) -> None:
         )
 
 
-def generate_panel(seed: int | np.random.Generator) -> PanelSpec:
-    """Draw a random doorbell panel.
+class PanelFamily(ABC):
+    """A kind of doorbell panel: a deterministic map from a panel seed to a :class:`PanelSpec`.
+
+    Subclasses set :attr:`name` and implement :meth:`generate`; :func:`register_panel_family`
+    makes them available to :func:`generate_panel` by name.
+    """
+
+    #: Registry name (``--panel-family NAME``).
+    name: str = ""
+
+    @abstractmethod
+    def generate(self, seed: int | np.random.Generator) -> PanelSpec:
+        """Draw the panel of ``seed`` (the same seed gives the same, validated panel)."""
+
+
+_FAMILIES: dict[str, PanelFamily] = {}
+
+
+def register_panel_family(family: PanelFamily) -> PanelFamily:
+    """Add ``family`` to the registry under ``family.name`` (returned, for chaining)."""
+    if not family.name:
+        raise ValueError(f"{type(family).__name__} has no name")
+    _FAMILIES[family.name] = family
+    return family
+
+
+def _load_builtin_families() -> None:
+    """Import the built-in families defined outside this module (they register themselves)."""
+
+
+def available_panel_families() -> list[str]:
+    """Names of the registered panel families, sorted (``["classic", "realistic"]``)."""
+    _load_builtin_families()
+    return sorted(_FAMILIES)
+
+
+def panel_family(name: str) -> PanelFamily:
+    """The registered family called ``name``; :class:`~thomas.errors.InputError` listing the valid ones."""
+    _load_builtin_families()
+    if not isinstance(name, str) or name not in _FAMILIES:
+        raise InputError(f"unknown panel family {name!r}; valid: {', '.join(sorted(_FAMILIES))}",
+                         option="panel_family")
+    return _FAMILIES[name]
+
+
+def generate_panel(seed: int | np.random.Generator, family: str = "classic") -> PanelSpec:
+    """Draw a random doorbell panel of a family.
 
     Parameters
     ----------
     seed : int or numpy.random.Generator
-        The panel seed; the same seed gives the same panel.
+        The panel seed; the same seed (and family) gives the same panel.
+    family : str
+        A registered panel family (:func:`available_panel_families`): ``"classic"`` (plain
+        boards, :class:`ClassicPanels`) or ``"realistic"`` (look-alikes, textures, pose and
+        lighting, :mod:`thomas.sim.realistic_panel`).
 
     Returns
     -------
     PanelSpec
-        1-7 buttons of random shape, size and colour, placed without overlap inside
-        :data:`BUTTON_REGION_HALF_M`, validated.
+        Validated.
+
+    Raises
+    ------
+    InputError
+        For an unknown family (naming the valid ones).
     """
+    return panel_family(family).generate(seed)
+
+
+class ClassicPanels(PanelFamily):
+    """Plain muted boards with 1-7 buttons inside :data:`BUTTON_REGION_HALF_M`, always at the
+    same place in the image, under the room's fixed light; no look-alikes."""
+
+    name = "classic"
+
+    def generate(self, seed: int | np.random.Generator) -> PanelSpec:
+        return _generate_classic(seed)
+
+
+def _generate_classic(seed: int | np.random.Generator) -> PanelSpec:
     rng = np.random.default_rng(seed)
     n_buttons = int(rng.integers(MIN_BUTTONS, MAX_BUTTONS + 1))
     board_rgb = _muted_colour(rng, saturation=(0.0, 0.15), value=(0.45, 0.7))
@@ -254,6 +322,9 @@ def generate_panel(seed: int | np.random.Generator) -> PanelSpec:
             continue
         buttons.append(candidate)
     return PanelSpec(tuple(buttons), board_rgb, seed=seed if isinstance(seed, int) else None).validate()
+
+
+register_panel_family(ClassicPanels())
 
 
 def _muted_colour(rng: np.random.Generator, *, saturation, value) -> tuple[float, float, float]:
