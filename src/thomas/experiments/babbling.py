@@ -109,7 +109,7 @@ def redraw_command_times(duration_s: float, rng: np.random.Generator | int, *, m
 def record_babbling(duration_s: float = 60.0, fps: float = 30.0, seed: int = 0, *, tracking: str = "image",
                     mcap_path: str | os.PathLike | None = None, progress: bool = False,
                     min_gap_s: float = MIN_GAP_S, max_gap_s: float = MAX_GAP_S,
-                    joint_probability: float = ROBOT_JOINT_PROBABILITY) -> BabblingRun:
+                    joint_probability: float = ROBOT_JOINT_PROBABILITY, frame_hook=None) -> BabblingRun:
     """Record ``duration_s`` seconds of motor babbling by stepping ``thomas/MotorBabbling-v0``.
 
     The robot babbles as an agent of the env: at frame time ``t`` it issues the commands of
@@ -143,6 +143,9 @@ def record_babbling(duration_s: float = 60.0, fps: float = 30.0, seed: int = 0, 
         :data:`~thomas.sim.babbling.ROBOT_JOINT_PROBABILITY` = 1.0, all five joints at every
         command (the recordings of earlier versions); below 1 the timing of a marker's motion
         also tells which joints carry it (measured in ``docs/selfdetect.md``).
+    frame_hook : callable, optional
+        With image tracking, called every frame as ``frame_hook(t_s, image, rendered, env)``
+        (``env`` unwrapped), e.g. a :class:`thomas.experiments.babbling_video.VideoTruthRecorder`.
 
     Returns
     -------
@@ -208,6 +211,8 @@ def record_babbling(duration_s: float = 60.0, fps: float = 30.0, seed: int = 0, 
                     detections = [(name, d.x, d.y) for name, d in tracker.track(obs).items()]
                 if recorder is not None and frame % MCAP_IMAGE_EVERY == 0:
                     recorder.image(t_frame, obs)
+                if frame_hook is not None:
+                    frame_hook(t_frame, obs, info["rendered"], babbling)
             else:
                 pixels = obs["markers_px"]
                 detections = [(names[k], pixels[k, 0], pixels[k, 1]) for k in np.flatnonzero(obs["visible"])]
