@@ -443,6 +443,8 @@ def buttons(
     seed: int = typer.Option(0, "--seed", help="Seed of the run."),
     out: str = typer.Option(..., "--out", help="Folder for Parquet results and figures."),
     panel_seed: int = typer.Option(0, "--panel-seed", help="Training panel."),
+    panel_family: str = typer.Option("classic", "--panel-family",
+                                     help="Panel family of the training and novel panels: classic or realistic."),
     candidates: int = typer.Option(200, "--candidates", help="Candidate behaviours per push (K)."),
     smoothing: float = typer.Option(1.0, "--smoothing", help="Memory pseudo-count (>= 0)."),
     eval_pushes: int = typer.Option(
@@ -506,6 +508,11 @@ def buttons(
     switch_patience = DEFAULT_SWITCH_PATIENCE if switch_patience is None else switch_patience
     _check_seed("--seed", seed)
     _check_seed("--panel-seed", panel_seed)
+    from thomas.sim.panel import available_panel_families
+
+    if panel_family not in available_panel_families():
+        raise InputError(f"--panel-family: unknown panel family {panel_family!r}; valid: "
+                         f"{', '.join(available_panel_families())}")
     _check_output_folder("--out", out)
     require_extra("sim", "thomas buttons")
     from thomas.buttons.figures import write_figures
@@ -523,14 +530,17 @@ def buttons(
                                n_eval_pushes=eval_pushes, push_depth=None if random_depth else 1.0,
                                landing=landing, exploit_criterion=exploit_criterion,
                                switch_threshold_bits=switch_threshold, switch_patience=switch_patience,
-                               n_refined_candidates=refine)
+                               n_refined_candidates=refine, panel_family=panel_family)
     except ValueError as error:
         raise InputError(str(error)) from None
+    from functools import partial
+
+    from thomas.buttons import make_doorbell_env
     with Progress("[progress.description]{task.description}", BarColumn(), MofNCompleteColumn(),
                   TimeRemainingColumn(), console=err_console) as bar:
         task = bar.add_task(f"{strategy}, seed {seed}", total=None)
-        result = run_buttons(config, progress=lambda done, total: bar.update(task, completed=done,
-                                                                              total=total))
+        result = run_buttons(config, env_factory=partial(make_doorbell_env, panel_family=panel_family),
+                             progress=lambda done, total: bar.update(task, completed=done, total=total))
     folder = Path(out)
     paths = save_result(result, folder)
     figures = write_figures(folder)
