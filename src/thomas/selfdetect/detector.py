@@ -78,7 +78,7 @@ from thomas.information.significance import (
     resampling_p_values,
 )
 from thomas.selfdetect.delay import efferent_afferent_delay
-from thomas.selfdetect.schedule import EmpiricalGaps, RenewalLaw
+from thomas.selfdetect.schedule import EmpiricalGaps, RenewalLaw, clock_tolerance_s
 from thomas.selfdetect.sequential import (
     DEFAULT_BETS,
     DEFAULT_BLOCK_S,
@@ -771,6 +771,9 @@ class SelfDetector:
                 f"the commands (t = {command_times[0]:g} .. {command_times[-1]:g} s) and the tracks "
                 f"(t = {frames_s[0]:g} .. {frames_s[-1]:g} s) never overlap in time: are they on the same clock?"
             )
+        law = self._given_law()
+        if law is not None:
+            law.check_gaps(command_times, tolerance_s=clock_tolerance_s(frames_s))
         self._stream = _Stream()
         if self._sequential:
             monitor = self.test_.monitor(command_times, float(self.alpha), self.threshold_, self.binning_)
@@ -878,7 +881,16 @@ class SelfDetector:
         commands = self._stream.commands
         if commands and t < commands[-1]:
             raise InputError(f"command times must not decrease: {t} after {commands[-1]}")
+        law = self._given_law()
+        if law is not None and commands and t > commands[-1]:
+            law.check_gaps([commands[-1], t], tolerance_s=clock_tolerance_s(np.asarray(self._stream.frames)))
         commands.append(float(t))
+
+    def _given_law(self) -> RenewalLaw | None:
+        """The schedule law the sequential test was given (None: not sequential, or no law)."""
+        if not self._sequential:
+            return None
+        return self.test_.law or self.test_.redraw
 
     def status(self) -> list[FeatureResult]:
         """Results of the latest test (decisions made so far stay); empty before the first."""

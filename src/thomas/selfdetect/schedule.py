@@ -24,14 +24,31 @@ Laws:
 ``EmpiricalGaps(gaps_s)``
     gaps resampled from observed ones: a stand-in when the law is not known (an assumption, not
     the robot's knowledge; the tests built on it are then approximate).
+
+**A law the recording contradicts is refused** (:meth:`RenewalLaw.check_gaps`). A test that
+re-draws the schedule from a wrong law compares the real schedule with schedules unlike it and
+calls everything "self". Two checks, both before any work:
+
+* *support*: a gap between distinct command times shorter than ``min_gap_s - tolerance`` or longer
+  than ``max_gap_s + tolerance`` cannot come from the law (``tolerance``: clock jitter, by default
+  :data:`GAP_TOLERANCE_S` or one frame interval, whichever is larger, since robots stamp commands
+  at frame times);
+* *fit*: a Kolmogorov-Smirnov test of the gaps against the law, with the law's CDF widened by the
+  tolerance on both sides (``D = max_g max(F_n(g) - F(g + tol), F(g - tol) - F_n(g-))``, which
+  under the law with jitter at most ``tol`` is never larger than the plain KS statistic), refused
+  at :data:`LAW_REFUSAL_LEVEL` (a right law is refused once in a million recordings). It catches a
+  law whose support covers the gaps but which could not have drawn them
+  (``shifted-exponential:0.01,0.01`` against gaps of 1-2 s).
 """
 
 from __future__ import annotations
 
+import math
 from abc import ABC, abstractmethod
 from dataclasses import dataclass
 
 import numpy as np
+from scipy.stats import kstwo
 
 from thomas.errors import InputError
 
@@ -42,11 +59,18 @@ __all__ = [
     "ShiftedExponentialGaps",
     "EmpiricalGaps",
     "LAW_FORMS",
+    "GAP_TOLERANCE_S",
+    "LAW_REFUSAL_LEVEL",
+    "clock_tolerance_s",
     "parse_law",
 ]
 
 MAX_CONTINUATION_COMMANDS = 256
 """At most this many commands are drawn per continuation window (a guard against tiny gaps)."""
+GAP_TOLERANCE_S = 0.05
+"""Clock jitter allowed on an observed command gap, seconds (at least; see :meth:`RenewalLaw.check_gaps`)."""
+LAW_REFUSAL_LEVEL = 1e-6
+"""A law is refused when the widened KS test of the recording's gaps against it has p below this."""
 
 
 class RenewalLaw(ABC):
@@ -56,6 +80,70 @@ class RenewalLaw(ABC):
     @abstractmethod
     def min_gap_s(self) -> float:
         """Smallest possible gap, seconds (> 0)."""
+
+    @property
+    def max_gap_s(self) -> float:
+        """Largest possible gap, seconds (``inf`` when unbounded)."""
+        return math.inf
+
+    def cdf(self, gaps_s: np.ndarray) -> np.ndarray:
+        """``P(G <= g)`` for each gap ``g`` (seconds); ``None`` when the law has no closed form."""
+        return None
+
+    def check_gaps(self, command_times_s, *, tolerance_s: float = GAP_TOLERANCE_S, option: str = "law") -> None:
+        """Refuse this law if the recording's command gaps contradict it (module docstring).
+
+        Parameters
+        ----------
+        command_times_s : array_like, shape (C,)
+            Command times of the recording, seconds (repeats, e.g. one row per joint, count once).
+        tolerance_s : float
+            Clock jitter allowed on each gap, seconds (>= 0).
+        option : str
+            The option named in the error (``"--law"`` on the command line).
+
+        Raises
+        ------
+        InputError
+            A gap outside the law's support (widened by ``tolerance_s``), or gaps the law could
+            not have drawn (widened KS p-value below :data:`LAW_REFUSAL_LEVEL`).
+        """
+        times = np.unique(np.asarray(command_times_s, dtype=np.float64))
+        if times.size < 2:
+            return
+        gaps = np.diff(times)
+        low, high = self.min_gap_s - tolerance_s, self.max_gap_s + tolerance_s
+        outside = (gaps < low) | (gaps > high)
+        if outside.any():
+            i = int(np.flatnonzero(outside)[0])
+            raise InputError(
+                f"the recording has a command gap of {gaps[i]:.6g} s (t = {times[i]:.6g} to {times[i + 1]:.6g} s), "
+                f"outside this law's gaps [{self.min_gap_s:g}, {self.max_gap_s:g}] s (clock tolerance "
+                f"{tolerance_s:g} s): the robot did not babble by {self.describe()}",
+                option=option,
+            )
+        ordered = np.sort(gaps)
+        upper = self.cdf(ordered + tolerance_s)
+        if upper is None:
+            return
+        lower = self.cdf(ordered - tolerance_s)
+        n = ordered.size
+        # empirical CDF just after and just before each sorted gap
+        after = np.arange(1, n + 1) / n
+        before = np.arange(n) / n
+        distance = float(max(0.0, np.max(after - upper), np.max(lower - before)))
+        p = float(kstwo.sf(distance, n)) if distance > 0 else 1.0
+        if p < LAW_REFUSAL_LEVEL:
+            raise InputError(
+                f"the recording's {n} command gaps (median {np.median(gaps):.3g} s, {ordered[0]:.3g} to "
+                f"{ordered[-1]:.3g} s) do not fit {self.describe()} (Kolmogorov-Smirnov p = {p:.2g} with "
+                f"{tolerance_s:g} s clock tolerance): give the law the robot babbled by",
+                option=option,
+            )
+
+    def describe(self) -> str:
+        """The law in the text form of :func:`parse_law` (or its repr)."""
+        return repr(self)
 
     @abstractmethod
     def sample_gaps(self, size, rng: np.random.Generator) -> np.ndarray:
@@ -120,6 +208,15 @@ class RenewalLaw(ABC):
         return np.where(times < end_s, times, np.inf)
 
 
+def clock_tolerance_s(frames_s: np.ndarray) -> float:
+    """Clock jitter allowed on a command gap, seconds: :data:`GAP_TOLERANCE_S` or the median frame
+    interval of ``frames_s`` (robots stamp commands at frame times), whichever is larger."""
+    frames = np.unique(np.asarray(frames_s, dtype=np.float64))
+    if frames.size < 2:
+        return GAP_TOLERANCE_S
+    return max(GAP_TOLERANCE_S, float(np.median(np.diff(frames))))
+
+
 def _check_gap(value: float, name: str) -> float:
     if not (isinstance(value, (int, float, np.floating, np.integer)) and np.isfinite(value) and value > 0):
         raise InputError(f"{name} must be a positive number of seconds, got {value!r}")
@@ -148,6 +245,19 @@ class UniformGaps(RenewalLaw):
     @property
     def min_gap_s(self) -> float:
         return self.min_s
+
+    @property
+    def max_gap_s(self) -> float:
+        return self.max_s
+
+    def cdf(self, gaps_s):
+        gaps = np.asarray(gaps_s, dtype=np.float64)
+        if self.max_s == self.min_s:
+            return (gaps >= self.min_s).astype(np.float64)
+        return np.clip((gaps - self.min_s) / (self.max_s - self.min_s), 0.0, 1.0)
+
+    def describe(self) -> str:
+        return f"uniform:{self.min_s:g},{self.max_s:g}"
 
     def sample_gaps(self, size, rng):
         return rng.uniform(self.min_s, self.max_s, size=size)
@@ -181,6 +291,13 @@ class ShiftedExponentialGaps(RenewalLaw):
     @property
     def min_gap_s(self) -> float:
         return self.min_s
+
+    def cdf(self, gaps_s):
+        gaps = np.asarray(gaps_s, dtype=np.float64)
+        return -np.expm1(-np.maximum(gaps - self.min_s, 0.0) / self.mean_wait_s)
+
+    def describe(self) -> str:
+        return f"shifted-exponential:{self.min_s:g},{self.mean_wait_s:g}"
 
     def sample_gaps(self, size, rng):
         return self.min_s + rng.exponential(self.mean_wait_s, size=size)
@@ -220,6 +337,13 @@ class EmpiricalGaps(RenewalLaw):
     def min_gap_s(self) -> float:
         return max(self.gaps_s[0], 1e-3)
 
+    @property
+    def max_gap_s(self) -> float:
+        return self.gaps_s[-1]
+
+    def describe(self) -> str:
+        return f"the empirical law of {len(self.gaps_s)} gaps"
+
     def sample_gaps(self, size, rng):
         return rng.choice(np.asarray(self.gaps_s), size=size, replace=True)
 
@@ -240,13 +364,19 @@ LAW_FORMS = ("uniform:MIN,MAX", "shifted-exponential:MIN,MEAN_WAIT")
 """Text forms accepted by :func:`parse_law` (seconds)."""
 
 
-def parse_law(text: str) -> RenewalLaw:
+def parse_law(text: str, *, option: str = "law") -> RenewalLaw:
     """A law from text: ``uniform:0.8,2.5`` or ``shifted-exponential:0.5,1.0`` (seconds).
+
+    Parameters
+    ----------
+    text : str
+    option : str
+        The option named in the error (``"--law"`` on the command line).
 
     Raises
     ------
     InputError
-        For any other text (the message shows the accepted forms).
+        For any other text or out-of-range numbers (the message shows the accepted forms).
     """
     kind, _, values = str(text).partition(":")
     laws = {"uniform": UniformGaps, "shifted-exponential": ShiftedExponentialGaps}
@@ -255,5 +385,8 @@ def parse_law(text: str) -> RenewalLaw:
     except ValueError:
         numbers = []
     if kind not in laws or len(numbers) != 2:
-        raise InputError(f"bad schedule law {text!r}; use one of {', '.join(LAW_FORMS)}")
-    return laws[kind](*numbers)
+        raise InputError(f"bad schedule law {text!r}; use one of {', '.join(LAW_FORMS)}", option=option)
+    try:
+        return laws[kind](*numbers)
+    except InputError as error:
+        raise InputError(f"bad schedule law {text!r}: {error.message}", option=option) from None
