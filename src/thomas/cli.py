@@ -344,7 +344,7 @@ def selfdetect(
     if law is not None:
         from thomas.selfdetect.schedule import parse_law
 
-        schedule_law = parse_law(law)
+        schedule_law = parse_law(law, option="--law")
     try:
         binning = DelayBinning(bin_width_s=bin_width, cap_s=cap)
     except ValueError as error:
@@ -352,6 +352,11 @@ def selfdetect(
     command_table, track_table = load_recording(
         commands, tracks, commands_topic=commands_topic, tracks_topic=tracks_topic
     )
+    if schedule_law is not None:  # a law the recording contradicts would make everything "self"
+        from thomas.selfdetect.schedule import clock_tolerance_s
+
+        schedule_law.check_gaps(command_table["t"].to_numpy(dtype=float), option="--law",
+                                tolerance_s=clock_tolerance_s(track_table["t"].to_numpy(dtype=float)))
     # The test gets its own seed: passing `seed` both to the detector and as a test option
     # collided (issue 13), so schedule redraws are seeded on an explicit test instance.
     test_instance = make_test(test, seed=seed, law=schedule_law) if test == "schedule-redraw" else test
