@@ -32,6 +32,7 @@ EXIT_MISSING_EXTRA = 3
 EXTRAS: dict[str, tuple[str, ...]] = {
     "sim": ("mujoco", "gymnasium"),
     "io": ("mcap", "rosbags"),
+    "video": ("imageio", "imageio_ffmpeg"),
     "ray": ("ray",),
 }
 """Optional extras of ``pyproject.toml`` and the top-level modules each one provides."""
