@@ -86,7 +86,7 @@ class ButtonLearner:
         self.free = np.isnan(self.fixed_behaviour)
         self.config = config
         self.rng = rng
-        self.strategy = make_strategy(config.strategy, **_strategy_params(config, config.strategy))
+        self.strategy = make_strategy(config.strategy, **_strategy_params(config, config.strategy, self.cols))
         self.exploit = make_strategy("exploitation", criterion=config.exploit_criterion)
         self.memory = VisuospatialMemory(
             self.n_patches, n_outcomes=N_OUTCOMES_DOORBELL, smoothing=config.smoothing
@@ -255,6 +255,7 @@ class ButtonLearner:
         self.n_forward_samples += 1
         if patch is None:
             return None
+        self.strategy.update(patch, float(self.visual_buzzer_probability([patch])[0]), bool(buzzer_detected))
         self.memory.record(patch, OUTCOME_BUZZER if buzzer_detected else OUTCOME_SILENT)
         labelled, labels = self.memory.labels()
         self._visual_cache = None
@@ -273,8 +274,11 @@ class ButtonLearner:
         return bool(np.any(reliable))
 
 
-def _strategy_params(config, name: str) -> dict:
-    """Constructor parameters of strategy ``name`` taken from the run's config."""
+def _strategy_params(config, name: str, n_columns: int) -> dict:
+    """Constructor parameters of strategy ``name`` taken from the run's config (and the image's
+    ``n_columns`` of patches, for the regions of ``learning_progress``)."""
+    if name == "learning_progress":
+        return {"n_columns": n_columns}
     if name == "exploitation":
         return {"criterion": config.exploit_criterion}
     if name == "uncertainty_then_exploit":

@@ -167,6 +167,19 @@ class ExplorationStrategy(ABC):
         choice = argmax_random_ties(scores, rng)
         return choice, float(scores[choice])
 
+    def update(self, patch: int, predicted_positive: float, outcome_positive: bool) -> None:
+        """Learn from one training push (stateful strategies); the default learns nothing.
+
+        Parameters
+        ----------
+        patch : int
+            The patch the press was observed in.
+        predicted_positive : float
+            Pr(V = buzzer | patch) of the visual model *before* the push was learned from.
+        outcome_positive : bool
+            Whether the buzzer was detected.
+        """
+
     def __repr__(self) -> str:
         return f"{type(self).__name__}()"
 
