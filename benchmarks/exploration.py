@@ -11,6 +11,12 @@ per axis), the per-patch changes over S, and the expectation under Pr(q | b) -- 
 reference :func:`expected_entropy_landing_naive` (table and H(M|V) rebuilt for every (b, q, o);
 timed on a few behaviours and scaled to K). Target: <= 5 ms per decision.
 
+Third part: one landing-aware decision of *every* registered strategy at K = 200 behaviours as
+:class:`thomas.buttons.ButtonLearner` makes it -- S = the patches that carry landing mass of the K
+behaviours (means anywhere in the image, so |S| is as large as it gets at K = 200), Pr(q | b)
+included -- against the same decision of ``random`` (which scores nothing) as the plain baseline.
+Target: <= 5 ms per decision each.
+
 Run: ``.venv/bin/python benchmarks/exploration.py [--repeat R]``. Timings are wall-clock minima over
 repeats and are noisy on a shared machine; rerun on an idle one for figures to quote.
 """
@@ -79,6 +85,41 @@ def landing_benchmark(rng, repeat: int) -> None:
     print(f"landing-aware: {fast_s * 1e3:.2f} ms per decision ({verdict} the {LANDING_TARGET_MS} ms target)")
 
 
+def _learner_decision(mean, std, buzzer, counts, strategy, rng):
+    """One landing-aware decision with S = the patches carrying landing mass (as the learner)."""
+    landing = landing_distribution(mean, std, IMAGE_SHAPE)
+    patch_buzzer = buzzer[landing.patches]
+    candidates = CandidatePatches(landing.patches, np.column_stack([1.0 - patch_buzzer, patch_buzzer]),
+                                  counts[landing.patches], SMOOTHING)
+    if not strategy.ranks_candidates:
+        return strategy.choose(candidates, rng)
+    return strategy.choose(candidates, rng, landing)
+
+
+def strategies_benchmark(rng, repeat: int) -> None:
+    """Every registered strategy: one landing-aware decision at K = 200 (module docs)."""
+    from thomas.exploration import available_strategies
+
+    size = SIZES[-1]
+    buzzer = rng.random(size)
+    counts = rng.integers(0, MAX_COUNT, (size, 2))
+    mean = rng.uniform((0, 0), (IMAGE_SHAPE[1], IMAGE_SHAPE[0]), (N_BEHAVIOURS, 2))
+    std = rng.uniform(2.0, 12.0, (N_BEHAVIOURS, 2))
+    n_patches = landing_distribution(mean, std, IMAGE_SHAPE).patches.size
+    times = {}
+    for name in available_strategies():
+        strategy = make_strategy(name)
+        for patch in rng.integers(0, size, 200):  # a history, for the strategies that keep one
+            strategy.update(int(patch), float(buzzer[patch]), bool(rng.random() < 0.2))
+        _learner_decision(mean, std, buzzer, counts, strategy, rng)
+        times[name] = _best_time_s(lambda: _learner_decision(mean, std, buzzer, counts, strategy, rng), repeat, 20)
+    print(f"every strategy, landing-aware decision at K = {N_BEHAVIOURS}, |S| = {n_patches} "
+          "(ms; ratio to random):")
+    for name, seconds in times.items():
+        verdict = "meets" if seconds * 1e3 <= LANDING_TARGET_MS else "misses"
+        print(f"  {name:<26} {seconds * 1e3:7.2f} ms  x{seconds / times['random']:5.1f}  ({verdict} {LANDING_TARGET_MS} ms)")
+
+
 def _best_time_s(function, repeat: int, number: int) -> float:
     best = float("inf")
     for _ in range(repeat):
@@ -119,6 +160,7 @@ def main() -> None:
     verdict = "meets" if fast_s * 1e3 <= TARGET_MS else "misses"
     print(f"|S| = {SIZES[-1]}: {fast_s * 1e3:.3f} ms per decision ({verdict} the {TARGET_MS} ms target)")
     landing_benchmark(rng, args.repeat)
+    strategies_benchmark(rng, args.repeat)
 
 
 if __name__ == "__main__":
