@@ -68,6 +68,8 @@ HOUSING_HALF_RANGE_M = (0.016, 0.028)
 CAP_RATIO_RANGE = (0.5, 0.75)
 BUZZER_RANGE_HZ = (1800.0, 3600.0)
 _PLACEMENT_TRIES = 400
+#: Name prefix of every geom of a look-alike (dead button or decoration) in the panel's MJCF.
+LOOKALIKE_PREFIX = "lookalike_"
 
 
 @dataclass(frozen=True)

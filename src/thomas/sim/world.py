@@ -25,7 +25,7 @@ from thomas.sim.markers import (
     Marker,
     marker_set,
 )
-from thomas.sim.panel import PanelSpec, panel_elements
+from thomas.sim.panel import LOOKALIKE_PREFIX, PanelSpec, panel_elements
 
 #: The arm's joints, base to tip (also the actuator names).
 JOINTS = ("waist", "shoulder", "elbow", "wrist_pitch", "wrist_roll")
@@ -229,6 +229,24 @@ class World:
     def board_geom_id(self) -> int:
         """Geom id of the panel's board (KeyError without a panel)."""
         return self._id(self._mujoco.mjtObj.mjOBJ_GEOM, "panel_board")
+
+    @cached_property
+    def panel_geom_ids(self) -> np.ndarray:
+        """Geom ids of the panel's front: board, housings, caps and look-alikes (not its stand)."""
+        if self.panel is None:
+            return np.zeros(0, dtype=int)
+        root = self._id(self._mujoco.mjtObj.mjOBJ_BODY, "panel")
+        on_panel = self.model.body_rootid[self.model.geom_bodyid] == root
+        on_panel[self._id(self._mujoco.mjtObj.mjOBJ_GEOM, "panel_stand")] = False
+        return np.flatnonzero(on_panel)
+
+    @cached_property
+    def lookalike_geom_ids(self) -> np.ndarray:
+        """Geom ids of the panel's look-alikes (dead buttons and decorations; see thomas.sim.panel)."""
+        names = [self._mujoco.mj_id2name(self.model, self._mujoco.mjtObj.mjOBJ_GEOM, int(g)) or ""
+                 for g in self.panel_geom_ids]
+        return np.array([g for g, name in zip(self.panel_geom_ids, names) if name.startswith(LOOKALIKE_PREFIX)],
+                        dtype=int)
 
     @cached_property
     def cap_centre_site_ids(self) -> np.ndarray:
