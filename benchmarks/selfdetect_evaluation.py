@@ -10,8 +10,8 @@ self feature was declared, median over the self features that were declared.
 
 Run:  MUJOCO_GL=egl .venv/bin/python benchmarks/selfdetect_evaluation.py --seeds 20 --duration 60
 (``--tracking projected`` by default: image tracking renders every frame and is ~100x slower;
-``--joint-probability 0.6`` lets every command set a random subset of the joints, each with
-probability 0.6; default :data:`thomas.sim.babbling.ROBOT_JOINT_PROBABILITY` = 1, all five;
+``--babbling subset`` lets every command set a random subset of the joints, each with
+probability 0.6, ``--babbling single`` one joint; default ``all``, all five;
 ``--window-s 0`` the per-frame movement variable M.)
 """
 
@@ -28,7 +28,7 @@ from thomas.selfdetect.delay import StoytchevClassifier
 from thomas.selfdetect.detector import SelfDetector
 from thomas.selfdetect.schedule import UniformGaps
 from thomas.selfdetect.variables import DEFAULT_FALSE_MOVE_RATE, DEFAULT_WINDOW_S, MovementThreshold
-from thomas.sim.babbling import MAX_GAP_S, MIN_GAP_S, ROBOT_JOINT_PROBABILITY
+from thomas.sim.babbling import BABBLING_DESIGNS, MAX_GAP_S, MIN_GAP_S
 
 #: Which of the robot's joints move each of its markers (assets/arm.xml): a marker on a link moves
 #: with the joints between the base and that link, except a joint whose axis passes through the
@@ -135,7 +135,7 @@ def main() -> None:
     parser.add_argument("--fps", type=float, default=30.0)
     parser.add_argument("--tracking", default="projected", choices=["projected", "image"])
     parser.add_argument("--false-move-rate", type=float, default=DEFAULT_FALSE_MOVE_RATE)
-    parser.add_argument("--joint-probability", type=float, default=ROBOT_JOINT_PROBABILITY)
+    parser.add_argument("--babbling", default="all", choices=BABBLING_DESIGNS)
     parser.add_argument("--window-s", type=float, default=DEFAULT_WINDOW_S)
     parser.add_argument("--out", default=None, help="CSV of per-feature rows")
     args = parser.parse_args()
@@ -143,7 +143,7 @@ def main() -> None:
     for seed in range(args.first_seed, args.first_seed + args.seeds):
         started = time.perf_counter()
         run = record_babbling(args.duration, args.fps, seed, tracking=args.tracking,
-                              joint_probability=args.joint_probability)
+                              babbling=args.babbling)
         recorded = time.perf_counter() - started
         rows.extend(evaluate_run(run, seed, args.false_move_rate, args.window_s))
         print(f"seed {seed}: recorded in {recorded:.1f} s, evaluated in {time.perf_counter() - started - recorded:.1f} s", flush=True)
@@ -151,7 +151,7 @@ def main() -> None:
     if args.out:
         frame.to_csv(args.out, index=False)
     print(f"\n{args.seeds} seeds, {args.duration:g} s at {args.fps:g} fps, tracking={args.tracking}, alpha=0.05, "
-          f"false-move rate {args.false_move_rate:g}, joint probability {args.joint_probability:g}, "
+          f"false-move rate {args.false_move_rate:g}, babbling {args.babbling}, "
           f"M window {args.window_s:g} s")
     print(summarise(frame).to_string(index=False, float_format=lambda v: f"{v:.3f}"))
 

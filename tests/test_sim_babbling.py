@@ -77,12 +77,12 @@ def test_recording_with_joint_subsets_logs_only_the_joints_set():
     pytest.importorskip("mujoco")
     from thomas.experiments.babbling import record_babbling
 
-    subsets = record_babbling(20.0, 30.0, seed=4, tracking="projected", joint_probability=0.6)
+    subsets = record_babbling(20.0, 30.0, seed=4, tracking="projected", babbling="subset")
     per_command = subsets.commands.groupby("t").size()
     assert per_command.between(1, 5).all() and per_command.min() < 5
     assert set(subsets.commands["joint"]) == {"waist", "shoulder", "elbow", "wrist_pitch", "wrist_roll"}
     # the schedule is the robot's, whatever it sets: the same command times as with all joints
-    full = record_babbling(20.0, 30.0, seed=4, tracking="projected", joint_probability=1.0)
+    full = record_babbling(20.0, 30.0, seed=4, tracking="projected", babbling="all")
     np.testing.assert_array_equal(np.unique(subsets.commands["t"]), np.unique(full.commands["t"]))
 
 
@@ -94,7 +94,7 @@ def test_babbler_sets_a_random_subset_and_keeps_the_other_goals():
     times = draw_command_times(4000.0, np.random.default_rng(2))
     start = 0.5 * (ROBOT_BABBLE_LOW + ROBOT_BABBLE_HIGH)
     robot = Babbler(times, ROBOT_BABBLE_LOW, ROBOT_BABBLE_HIGH, np.random.default_rng(3), start,
-                    joint_probability=probability)
+                    babbling="subset", joint_probability=probability)
     previous = robot.move.goal.copy()
     set_counts = np.zeros(len(JOINTS))
     sizes = []
@@ -121,6 +121,30 @@ def test_babbler_sets_a_random_subset_and_keeps_the_other_goals():
     assert stats.chisquare(observed, probability * len(times)).pvalue > 0.001
     with pytest.raises(ValueError, match="joint_probability"):
         Babbler(times, ROBOT_BABBLE_LOW, ROBOT_BABBLE_HIGH, np.random.default_rng(3), start, joint_probability=0.0)
+    with pytest.raises(ValueError, match="unknown babbling"):
+        Babbler(times, ROBOT_BABBLE_LOW, ROBOT_BABBLE_HIGH, np.random.default_rng(3), start, babbling="some")
+
+
+def test_single_joint_babbler_sets_one_uniform_joint_per_command():
+    from thomas.sim.babbling import ROBOT_BABBLE_HIGH, ROBOT_BABBLE_LOW, Babbler
+    from thomas.sim.world import JOINTS
+
+    times = draw_command_times(3000.0, np.random.default_rng(5))
+    start = 0.5 * (ROBOT_BABBLE_LOW + ROBOT_BABBLE_HIGH)
+    robot = Babbler(times, ROBOT_BABBLE_LOW, ROBOT_BABBLE_HIGH, np.random.default_rng(6), start, babbling="single")
+    previous = robot.move.goal.copy()
+    counts = dict.fromkeys(JOINTS, 0)
+    for t in times:
+        rows = robot.update(t)
+        assert len(rows) == 1
+        (_, joint, target), = rows
+        counts[joint] += 1
+        chosen = np.array([j == joint for j in JOINTS])
+        np.testing.assert_array_equal(robot.move.goal[~chosen], previous[~chosen])
+        assert robot.move.goal[chosen][0] == target
+        previous = robot.move.goal.copy()
+    # uniform over the five joints (chi-square against n / 5 each)
+    assert stats.chisquare(list(counts.values())).pvalue > 0.001
 
 
 def test_babbler_with_all_joints_draws_as_before():
@@ -129,7 +153,7 @@ def test_babbler_with_all_joints_draws_as_before():
 
     times = draw_command_times(30.0, np.random.default_rng(2))
     start = 0.5 * (ROBOT_BABBLE_LOW + ROBOT_BABBLE_HIGH)
-    robot = Babbler(times, ROBOT_BABBLE_LOW, ROBOT_BABBLE_HIGH, np.random.default_rng(3), start, joint_probability=1.0)
+    robot = Babbler(times, ROBOT_BABBLE_LOW, ROBOT_BABBLE_HIGH, np.random.default_rng(3), start, babbling="all")
     plain = np.random.default_rng(3)  # the targets alone: one uniform draw per command
     for t in times:
         rows = robot.update(t)

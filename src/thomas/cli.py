@@ -385,6 +385,8 @@ def babble(
     out: str = typer.Option(..., "--out", help="Output folder (commands.csv, tracks.csv, babbling.mcap)."),
     fps: float = typer.Option(30.0, "--fps", help="Camera frame rate."),
     tracking: str = typer.Option("image", "--tracking", help="image (render + segment) | projected (fast)."),
+    babbling: str = typer.Option("all", "--babbling", help="Which joints each command sets: all | subset "
+                                 "(each with probability 0.6) | single (one, picked uniformly)."),
     test: str = typer.Option(
         "schedule-redraw",
         "--test",
@@ -402,6 +404,8 @@ def babble(
 
     if tracking not in ("image", "projected"):
         raise InputError(f"unknown --tracking {tracking!r}; choose image or projected")
+    if babbling not in ("all", "subset", "single"):
+        raise InputError(f"unknown design {babbling!r}; choose all, subset or single", option="--babbling")
     if test not in _SELFDETECT_TESTS:
         raise InputError(f"unknown --test {test!r}; choose one of {', '.join(_SELFDETECT_TESTS)}")
     _check_number("--duration", duration, above=0.0, at_most=MAX_SIMULATED_S)
@@ -412,7 +416,7 @@ def babble(
     require_extra("sim", "thomas babble")
     require_extra("io", "thomas babble (it records MCAP)")
     with _output_folder(out) as folder:
-        run = record_babbling(duration, fps, seed, tracking=tracking,
+        run = record_babbling(duration, fps, seed, tracking=tracking, babbling=babbling,
                               mcap_path=folder / "babbling.mcap", progress=not as_json)
         commands_path, tracks_path = run.write_csv(folder)
     test_instance = test

@@ -33,7 +33,6 @@ from thomas.sim.babbling import (
     MAX_GAP_S,
     MIN_GAP_S,
     ROBOT_BABBLE_HIGH,
-    ROBOT_JOINT_PROBABILITY,
     ROBOT_BABBLE_LOW,
     Babbler,
     draw_command_times,
@@ -109,12 +108,12 @@ def redraw_command_times(duration_s: float, rng: np.random.Generator | int, *, m
 def record_babbling(duration_s: float = 60.0, fps: float = 30.0, seed: int = 0, *, tracking: str = "image",
                     mcap_path: str | os.PathLike | None = None, progress: bool = False,
                     min_gap_s: float = MIN_GAP_S, max_gap_s: float = MAX_GAP_S,
-                    joint_probability: float = ROBOT_JOINT_PROBABILITY, frame_hook=None) -> BabblingRun:
+                    babbling: str = "all", frame_hook=None) -> BabblingRun:
     """Record ``duration_s`` seconds of motor babbling by stepping ``thomas/MotorBabbling-v0``.
 
     The robot babbles as an agent of the env: at frame time ``t`` it issues the commands of
-    its schedule due by ``t`` (new targets drawn uniformly from its babbling box for a random
-    subset of its joints, sent as the env's normalised action); the env moves both arms and
+    its schedule due by ``t`` (new targets drawn uniformly from its babbling box for all its
+    joints, a random subset or one of them, sent as the env's normalised action); the env moves both arms and
     films.  Commands are logged at the frame time they were sent, one row per joint the command
     set (the joints it left alone keep their targets and get no row).  Frame ``k`` is the observation after ``k`` steps, at
     ``t = k / fps``.
@@ -137,12 +136,10 @@ def record_babbling(duration_s: float = 60.0, fps: float = 30.0, seed: int = 0, 
         Show a rich progress bar.
     min_gap_s, max_gap_s : float
         The robot's babbling schedule (see :func:`thomas.sim.babbling.draw_command_times`).
-    joint_probability : float
-        Each command sets each joint with this probability (at least one joint;
-        :class:`thomas.sim.babbling.Babbler`); default
-        :data:`~thomas.sim.babbling.ROBOT_JOINT_PROBABILITY` = 1.0, all five joints at every
-        command (the recordings of earlier versions); below 1 the timing of a marker's motion
-        also tells which joints carry it (measured in ``docs/selfdetect.md``).
+    babbling : {"all", "subset", "single"}
+        Which joints a command sets (:data:`thomas.sim.babbling.BABBLING_DESIGNS`): all five
+        (default, the recordings of earlier versions), each with probability
+        :data:`~thomas.sim.babbling.SUBSET_JOINT_PROBABILITY`, or one picked uniformly.
     frame_hook : callable, optional
         With image tracking, called every frame as ``frame_hook(t_s, image, rendered, env)``
         (``env`` unwrapped), e.g. a :class:`thomas.experiments.babbling_video.VideoTruthRecorder`.
@@ -163,8 +160,8 @@ def record_babbling(duration_s: float = 60.0, fps: float = 30.0, seed: int = 0, 
     n_frames = int(np.floor(duration_s * fps)) + 1
     env = gym.make("thomas/MotorBabbling-v0", fps=fps, obs_type=TRACKING_OBS_TYPES[tracking],
                    max_episode_steps=max(1, n_frames - 1))
-    babbling = env.unwrapped
-    markers = babbling.world.markers
+    world_env = env.unwrapped
+    markers = world_env.world.markers
     names = [m.name for m in markers]
     tracker = ColourMarkerTracker([(m.name, m.rgb) for m in markers]) if tracking == "image" else None
     schedule_seq, target_seq, env_seq = np.random.SeedSequence(seed).spawn(3)
@@ -172,8 +169,8 @@ def record_babbling(duration_s: float = 60.0, fps: float = 30.0, seed: int = 0, 
     robot = Babbler(draw_command_times(duration_s, np.random.default_rng(schedule_seq), min_gap_s=min_gap_s,
                                        max_gap_s=max_gap_s),
                     ROBOT_BABBLE_LOW, ROBOT_BABBLE_HIGH, np.random.default_rng(target_seq), robot_start,
-                    joint_probability=joint_probability)
-    action = babbling.action_for_targets(robot_start)
+                    babbling=babbling)
+    action = world_env.action_for_targets(robot_start)
 
     command_rows: list[tuple[float, str, float]] = []
     track_rows: list[tuple[float, str, float, float]] = []
@@ -198,7 +195,7 @@ def record_babbling(duration_s: float = 60.0, fps: float = 30.0, seed: int = 0, 
                 t_sent = (frame - 1) / fps
                 sent = robot.update(t_sent)
                 if sent:
-                    action = babbling.action_for_targets(robot.move.goal)
+                    action = world_env.action_for_targets(robot.move.goal)
                 obs, _, _, _, info = env.step(action)
                 if info["command"] is not None:
                     issued = [(t_sent, joint, float(target)) for _, joint, target in sent]
@@ -212,7 +209,7 @@ def record_babbling(duration_s: float = 60.0, fps: float = 30.0, seed: int = 0, 
                 if recorder is not None and frame % MCAP_IMAGE_EVERY == 0:
                     recorder.image(t_frame, obs)
                 if frame_hook is not None:
-                    frame_hook(t_frame, obs, info["rendered"], babbling)
+                    frame_hook(t_frame, obs, info["rendered"], world_env)
             else:
                 pixels = obs["markers_px"]
                 detections = [(names[k], pixels[k, 0], pixels[k, 1]) for k in np.flatnonzero(obs["visible"])]

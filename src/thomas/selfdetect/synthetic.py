@@ -9,15 +9,31 @@ The scene also holds features that are **not** the robot:
 kind               self?        what it does
 =================  ===========  ===========================================================
 ``arm``            yes          marker on link ``k``: moves when any joint ``<= k`` is commanded,
-                                the reach growing with the number of those joints commanded
+                                the reach growing with those joints' target changes
 ``hand``           yes          end effector: moves after every command, larger reaches (growing
-                                with the number of joints commanded)
+                                with every joint's target change)
 ``other_robot``    no           a second robot's markers, babbling on *its own* random schedule
                                 with the same delay law (autocorrelated, bursty, command-like)
 ``other_agent``    no           alternates rest / smooth random motion (two-state Markov)
 ``static``         no           fixed marker
 ``drift``          no           slow steady drift with slowly turning direction (moves always)
 =================  ===========  ===========================================================
+
+**Babbling designs** (``babbling=``, :data:`BABBLING_DESIGNS`): which joints a command sets.
+
+``"subset"`` (default)
+    each joint independently with probability :data:`ARM_JOINT_PROBABILITY` (at least one);
+``"single"``
+    one joint, picked uniformly (the commonest design on real robots: the marker on link 0 then
+    moves after one command in ``n_arm``);
+``"all"``
+    every joint at every command.
+
+A command draws a new target for each joint it sets (uniform on +-:data:`TARGET_RANGE_RAD`); a
+marker's reach is ``scale x U(50, 200) px x sum_(j carries it) |target change of j| / (k + 1)``,
+so with every joint commanded at once the *sizes* of the reaches still tell which joints carry
+a marker (the mean target change is 1 rad, so on average a reach is as long as with one unit per
+commanded joint).
 
 Every detection gets Gaussian tracking jitter (s.d. up to 1 px per coordinate) and every feature
 loses frames in bursts (dropout rate up to 25%). Frame rate 15-60 fps, duration 60-150 s, unless
@@ -33,10 +49,12 @@ from dataclasses import dataclass, field
 import numpy as np
 import pandas as pd
 
+from thomas.errors import InputError
 from thomas.selfdetect.schedule import RenewalLaw, ShiftedExponentialGaps
 
 __all__ = [
     "SELF_KINDS",
+    "BABBLING_DESIGNS",
     "CommandSchedule",
     "SyntheticRecording",
     "synthetic_recording",
@@ -64,7 +82,11 @@ AGENT_SPEED_RANGE_PX_S = (80.0, 300.0)
 AGENT_MEAN_REST_S = 1.5
 AGENT_MEAN_MOVE_S = 0.8
 ARM_JOINT_PROBABILITY = 0.6
-"""Probability that a babbling command moves a given joint."""
+"""Probability that a ``"subset"`` babbling command moves a given joint."""
+BABBLING_DESIGNS = ("subset", "single", "all")
+"""Which joints each command sets (module docstring)."""
+TARGET_RANGE_RAD = 1.5
+"""Joint targets are drawn uniformly on [-TARGET_RANGE_RAD, TARGET_RANGE_RAD]."""
 
 
 @dataclass(frozen=True)
@@ -121,6 +143,8 @@ class SyntheticRecording:
     joints : dict of str to tuple of str
         Feature -> the joints that move it (``j0 .. jk`` for ``arm{k}``, every joint for the hand,
         none for the rest).
+    babbling : str
+        Which joints each command set (:data:`BABBLING_DESIGNS`).
     """
 
     commands: pd.DataFrame
@@ -132,6 +156,7 @@ class SyntheticRecording:
     jitter_px: float
     schedule: CommandSchedule | RenewalLaw = field(default_factory=CommandSchedule)
     joints: dict[str, tuple[str, ...]] = field(default_factory=dict)
+    babbling: str = "subset"
 
     @property
     def is_self(self) -> dict[str, bool]:
@@ -165,6 +190,7 @@ def synthetic_recording(
     max_dropout: float = DROPOUT_RANGE[1],
     delay_s: float | None = None,
     schedule: CommandSchedule | RenewalLaw | None = None,
+    babbling: str = "subset",
 ) -> SyntheticRecording:
     """Generate one recording.
 
@@ -187,11 +213,16 @@ def synthetic_recording(
         Command-time law (default :class:`CommandSchedule`; e.g.
         :class:`~thomas.selfdetect.schedule.UniformGaps` for the simulated world's 0.8-2.5 s
         gaps); the other robots use the same law.
+    babbling : {"subset", "single", "all"}
+        Which joints each command sets (module docstring).
 
     Returns
     -------
     SyntheticRecording
     """
+    if babbling not in BABBLING_DESIGNS:
+        raise InputError(f"unknown babbling design {babbling!r}; choose one of {', '.join(BABBLING_DESIGNS)}",
+                         option="babbling")
     rng = seed if isinstance(seed, np.random.Generator) else np.random.default_rng(seed)
     duration_s = float(duration_s if duration_s is not None else rng.uniform(*DURATION_RANGE_S))
     fps = float(fps if fps is not None else rng.uniform(*FPS_RANGE))
@@ -202,20 +233,20 @@ def synthetic_recording(
 
     n_joints = max(n_arm, 1)
     command_times = schedule.draw(duration_s, rng)
-    joint_sets = _joint_subsets(len(command_times), n_joints, rng)
-    rows = []
-    for c, subset in zip(command_times, joint_sets):
-        for j in np.flatnonzero(subset):
-            rows.append((float(c), f"j{j}", float(rng.uniform(-1.5, 1.5))))
+    joint_sets = _joint_subsets(len(command_times), n_joints, rng, babbling)
+    targets = np.where(joint_sets, rng.uniform(-TARGET_RANGE_RAD, TARGET_RANGE_RAD, size=joint_sets.shape), np.nan)
+    rows = [(float(c), f"j{j}", float(targets[i, j])) for i, c in enumerate(command_times)
+            for j in np.flatnonzero(joint_sets[i])]
     commands = pd.DataFrame(rows, columns=["t", "joint", "target"])
+    change = _target_changes(targets)  # (C, J) rad, 0 where not commanded
 
     paths: dict[str, np.ndarray] = {}
     truth: dict[str, str] = {}
     joint_truth: dict[str, tuple[str, ...]] = {}
     for k in range(n_arm):
         # a marker on link k moves with joints 0..k; each commanded one adds to the reach
-        carried = joint_sets[:, : k + 1].sum(axis=1)
-        moves = carried > 0
+        carried = change[:, : k + 1].sum(axis=1)
+        moves = joint_sets[:, : k + 1].any(axis=1)
         scale = (k + 1) / (n_arm + 1)
         paths[f"arm{k}"] = _babbling_path(
             times, command_times[moves], delay, scale, rng, reach_factor=carried[moves] / (k + 1)
@@ -223,7 +254,7 @@ def synthetic_recording(
         truth[f"arm{k}"] = "arm"
         joint_truth[f"arm{k}"] = tuple(f"j{j}" for j in range(k + 1))
     for k in range(n_hand):
-        carried = joint_sets.sum(axis=1)
+        carried = change.sum(axis=1)
         paths[f"hand{k}"] = _babbling_path(
             times, command_times, delay, 1.2, rng, reach_factor=carried / n_joints
         )
@@ -264,15 +295,33 @@ def synthetic_recording(
         jitter_px=jitter,
         schedule=schedule,
         joints={name: joint_truth.get(name, ()) for name in truth},
+        babbling=babbling,
     )
 
 
-def _joint_subsets(n_commands: int, n_joints: int, rng: np.random.Generator) -> np.ndarray:
+def _joint_subsets(n_commands: int, n_joints: int, rng: np.random.Generator, design: str = "subset") -> np.ndarray:
     """Which joints each command moves, shape (n_commands, n_joints); never empty."""
+    if design == "all":
+        return np.ones((n_commands, n_joints), dtype=bool)
+    if design == "single":
+        subsets = np.zeros((n_commands, n_joints), dtype=bool)
+        subsets[np.arange(n_commands), rng.integers(0, n_joints, size=n_commands)] = True
+        return subsets
     subsets = rng.random((n_commands, n_joints)) < ARM_JOINT_PROBABILITY
     empty = ~subsets.any(axis=1)
     subsets[empty, rng.integers(0, n_joints, size=int(empty.sum()))] = True
     return subsets
+
+
+def _target_changes(targets: np.ndarray) -> np.ndarray:
+    """``|target - previous target|`` of each joint at each command (rad, shape (C, J)).
+
+    NaN targets (joint not commanded) give 0; every joint starts at 0 rad.
+    """
+    commanded = np.isfinite(targets)
+    held = pd.DataFrame(targets).ffill().fillna(0.0).to_numpy()
+    previous = np.vstack([np.zeros((1, targets.shape[1])), held[:-1]])
+    return np.where(commanded, np.abs(np.where(commanded, targets, 0.0) - previous), 0.0)
 
 
 def _minimum_jerk(phase: np.ndarray) -> np.ndarray:

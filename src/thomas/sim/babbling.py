@@ -2,9 +2,8 @@
 
 A *schedule* is a renewal process: the gaps between successive commands are drawn
 independently and uniformly from ``[min_gap_s, max_gap_s]`` (the first command comes one
-gap after t = 0).  At each command the arm gets new targets for a random subset of its
-joints (each joint independently with probability ``joint_probability``, at least one; 1 = all
-five), drawn uniformly from its babbling box, the other joints keeping their targets, and the
+gap after t = 0).  At each command the arm gets new targets for all its joints, a random
+subset of them or one of them (:data:`BABBLING_DESIGNS`), drawn uniformly from its babbling box, the other joints keeping their targets, and the
 controller moves there along a minimum-jerk
 trajectory lasting :data:`MOVE_DURATION_S` (shorter than the smallest gap), then holds
 still.  So every marker carried by a joint the command set moves during the first ~0.6 s after
@@ -20,14 +19,12 @@ from thomas.sim.world import JOINTS
 
 #: Default schedule: command gaps uniform in [MIN_GAP_S, MAX_GAP_S] (s).
 MIN_GAP_S, MAX_GAP_S = 0.8, 2.5
-#: Probability that a robot's babbling command sets a given joint (each joint independently; at
-#: least one per command). Default 1: all five joints at every command. Below 1 the timing of a
-#: marker's motion also tells which joints carry it, but each marker moves after fewer commands:
-#: measured (docs/selfdetect.md, which joints), 0.6 gave about the same share of (marker, joint)
-#: pairs right on the declared markers (0.835 against 0.822 in 60 s, 0.921 against 0.909 in
-#: 180 s) and fewer markers declared self (0.857 against 0.921 in 60 s), so fewer pairs right
-#: over all the robot's markers.
-ROBOT_JOINT_PROBABILITY = 1.0
+#: Babbling designs: which joints a command sets. ``"all"`` (the robot's default): all five;
+#: ``"subset"``: each joint independently with probability :data:`SUBSET_JOINT_PROBABILITY` (at
+#: least one); ``"single"``: one joint, picked uniformly.
+BABBLING_DESIGNS = ("all", "subset", "single")
+#: Probability that a ``"subset"`` command sets a given joint.
+SUBSET_JOINT_PROBABILITY = 0.6
 #: Duration of a commanded move (s); must stay below MIN_GAP_S for the arm to come to rest.
 MOVE_DURATION_S = 0.6
 #: Babbling boxes (rad), JOINTS order, chosen to keep the markers in the eye_wide view.
@@ -94,19 +91,25 @@ class Babbler:
         Draws the targets.
     start : ndarray, shape (5,)
         Configuration at t = 0 (rad).
+    babbling : {"all", "subset", "single"}
+        Which joints a command sets (:data:`BABBLING_DESIGNS`); the others keep their goal.
+        ``"all"`` (default) draws nothing beyond the targets (the recordings of earlier versions).
     joint_probability : float
-        Each command sets each joint with this probability, independently of the others and of
-        the targets (at least one joint: a command that drew none sets one picked uniformly);
-        the others keep their goal.  1 (default): all five joints, and no draws beyond the
-        targets (the recordings of earlier versions).
+        ``"subset"``: each command sets each joint with this probability, independently of the
+        others and of the targets (at least one joint: a command that drew none sets one picked
+        uniformly).
     """
 
     def __init__(self, command_times: np.ndarray, low: np.ndarray, high: np.ndarray,
-                 rng: np.random.Generator, start: np.ndarray, *, joint_probability: float = 1.0) -> None:
+                 rng: np.random.Generator, start: np.ndarray, *, babbling: str = "all",
+                 joint_probability: float = SUBSET_JOINT_PROBABILITY) -> None:
+        if babbling not in BABBLING_DESIGNS:
+            raise ValueError(f"unknown babbling {babbling!r}; choose one of {', '.join(BABBLING_DESIGNS)}")
         if not 0.0 < joint_probability <= 1.0:
             raise ValueError(f"joint_probability must be in (0, 1], got {joint_probability}")
         self.command_times = np.asarray(command_times, float)
         self.low, self.high = np.asarray(low, float), np.asarray(high, float)
+        self.babbling = babbling
         self.joint_probability = float(joint_probability)
         self.rng = rng
         self.move = MinJerkMove(start, start, 0.0)
@@ -118,7 +121,10 @@ class Babbler:
         while self.next_index < len(self.command_times) and self.command_times[self.next_index] <= t_s:
             t_command = float(self.command_times[self.next_index])
             drawn = self.rng.uniform(self.low, self.high)
-            if self.joint_probability < 1.0:
+            if self.babbling == "single":
+                chosen = np.zeros(len(JOINTS), dtype=bool)
+                chosen[self.rng.integers(len(JOINTS))] = True
+            elif self.babbling == "subset":
                 chosen = self.rng.random(len(JOINTS)) < self.joint_probability
                 if not chosen.any():
                     chosen[self.rng.integers(len(JOINTS))] = True
