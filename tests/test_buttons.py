@@ -59,6 +59,12 @@ class _FakeDoorbell:
         mask[self.rows.start - 10 : self.rows.stop + 10, self.cols.start - 10 : self.cols.stop + 10] = True
         return mask
 
+    def patch_truth(self):
+        """Live = cap patches, look-alike = the housing rim around them, reachable = the board."""
+        live = patch_labels(self.functional_mask())
+        return SimpleNamespace(live=live, lookalike=patch_labels(self.button_mask()) & ~live,
+                               reachable=patch_labels(self.board_mask()))
+
     def step(self, action):
         action = np.asarray(action, float)
         x = (action[0] + 1.0) / 2.0 * (WIDTH - 1) + self.np_random.normal(0, NOISE_PX)
@@ -102,8 +108,10 @@ def test_landing_distribution_loop_records_every_measure_at_every_checkpoint():
     evaluation = result.evaluation
     assert list(evaluation.training_pushes) == [10, 20, 30, 40]
     for column in ("success_rate", "landing_in_chosen_rate", "auc_mean", "auc_board_mean",
-                   "auc_in_buttons_mean", "h_m_given_v_bits", "eval_forward_error_px",
-                   "train_forward_error_px", "switch_push"):
+                   "auc_in_buttons_mean", "h_m_given_v_image_bits", "eval_forward_error_px",
+                   "train_forward_error_px", "switch_push", "ap_mean", "lookalike_ap_mean",
+                   "precision_at_k_mean", "log_loss_bits_mean", "brier_mean", "h_m_reachable_bits",
+                   "h_m_given_v_reachable_bits", "i_m_v_reachable_bits", "surprise_bits_mean"):
         assert evaluation[column].notna().all(), column
     train = result.pushes[result.pushes.phase == "train"]
     used = train[train.forward_model_used]
@@ -124,7 +132,7 @@ def test_checkpoints_without_evaluation_pushes_still_record_the_models_measures(
                          env_factory=_FakeDoorbell)
     evaluation = result.evaluation
     assert evaluation.success_rate.isna().all() and evaluation.landing_in_chosen_rate.isna().all()
-    assert evaluation[["auc_mean", "auc_board_mean", "h_m_given_v_bits"]].notna().all().all()
+    assert evaluation[["auc_mean", "auc_board_mean", "h_m_given_v_image_bits", "ap_mean"]].notna().all().all()
     assert (result.pushes.phase == "train").all()
 
 
@@ -220,3 +228,33 @@ def test_real_env_few_pushes_end_to_end(tmp_path):
     paths = save_result(result, tmp_path)
     figures = write_figures(tmp_path)
     assert all(path.stat().st_size > 0 for path in [*paths.values(), *figures.values()])
+
+
+def test_detection_measures_over_reachable_patches_and_the_curve_summary():
+    from sklearn.metrics import average_precision_score
+
+    result = run_buttons(_config(checkpoints=(10, 20, 40)), env_factory=_FakeDoorbell)
+    final = result.evaluation.iloc[-1]
+    truth = _FakeDoorbell(1).patch_truth()
+    scores = result.novel_buzzer_probability.reshape(-1)
+    # AP over S (the board) only, against sklearn; look-alike AP over caps and rim only
+    assert final.ap_mean == pytest.approx(average_precision_score(truth.live[truth.reachable],
+                                                                  scores[truth.reachable]))
+    confusable = truth.reachable & (truth.live | truth.lookalike)
+    assert final.lookalike_ap_mean == pytest.approx(average_precision_score(truth.live[confusable],
+                                                                            scores[confusable]))
+    summary = result.summary
+    assert summary["final_ap_mean"] == final.ap_mean
+    assert summary["final_log_loss_mean"] == final.log_loss_bits_mean
+    reached = result.evaluation.training_pushes[result.evaluation.success_rate >= 0.9]
+    assert summary["pushes_to_success_90"] == (float(reached.iloc[0]) if len(reached) else None)
+    assert summary["aulc_success"] is None  # checkpoints 10..150 not both in this run
+    train = result.pushes[result.pushes.phase == "train"]
+    # the first push is predicted by the untrained model, Pr = 1/2: one bit of surprise
+    assert train.surprise_bits.iloc[0] == pytest.approx(1.0)
+    assert (train.surprise_bits.dropna() >= 0).all()
+    # I(M; V) = H(M) - H(M|V) >= 0 over S, and below H(M) <= 1 bit
+    assert (train.i_m_v_reachable_bits >= 0).all()
+    np.testing.assert_allclose(train.h_m_reachable_bits - train.h_m_given_v_reachable_bits,
+                               train.i_m_v_reachable_bits, atol=1e-12)
+    assert (train.h_m_reachable_bits <= 1.0 + 1e-12).all()

@@ -1,4 +1,12 @@
-"""Evaluation of a button learner: patch-level ground truth, detection AUC on novel panels."""
+"""Evaluation of a button learner on novel panels: patch-level ground truth and detection measures.
+
+The ground truth of a doorbell env is its physics (:func:`thomas.buttons.truth.patch_truth`: a
+patch is *live* when a full-depth press at its centre rings, *look-alike* when it is on a dead
+button or decoration, *reachable* when it is on the panel and a push can land there -- the seed's
+S). :func:`detection_measures` scores the visual model over S only (:mod:`thomas.buttons.measures`).
+The AUCs of the earlier protocol (:func:`detection_auc` against the cap-pixel labels of
+:func:`patch_labels`, over the whole image, the board, within buttons) are kept beside them.
+"""
 
 from __future__ import annotations
 
@@ -10,6 +18,7 @@ from sklearn.metrics import roc_auc_score
 
 from thomas.buttons.config import make_doorbell_env
 from thomas.buttons.learner import PRIOR_VISUAL_BUZZER, ButtonLearner
+from thomas.buttons.measures import average_precision, brier_score, log_loss_bits, precision_at_k
 from thomas.learning.memory import OUTCOME_BUZZER
 from thomas.vision.features import PATCH_SIZE_PX, patch_features
 
@@ -23,8 +32,14 @@ __all__ = [
     "patch_labels",
     "detection_auc",
     "novel_scores",
+    "env_truth",
+    "detection_measures",
+    "DETECTION_MEASURES",
     "FUNCTIONAL_PATCH_FRACTION",
 ]
+
+DETECTION_MEASURES = ("ap", "lookalike_ap", "precision_at_k", "log_loss_bits", "brier")
+"""Keys of :func:`detection_measures`, each over the reachable patches S of one novel panel."""
 
 FUNCTIONAL_PATCH_FRACTION = 0.5
 """A patch is functional (for the AUC) if at least this fraction of its pixels is a visible cap."""
@@ -78,6 +93,8 @@ class NovelPanel:
     on_board : ndarray (R * C,) bool or None
         Patches that are mostly panel -- board, housings or caps (:func:`board_mask`); the walls
         and floor around it are not part of the detection task. None if the env cannot tell.
+    live, lookalike, reachable : ndarray (R * C,) bool or None
+        Physics truth (:func:`env_truth`); None if the env has none.
     """
 
     panel_seed: int
@@ -86,6 +103,9 @@ class NovelPanel:
     functional: np.ndarray
     in_buttons: np.ndarray
     on_board: np.ndarray | None = None
+    live: np.ndarray | None = None
+    lookalike: np.ndarray | None = None
+    reachable: np.ndarray | None = None
 
 
 def load_novel_panels(panel_seeds, *, env_factory: Callable[[int], object] = make_doorbell_env):
@@ -101,13 +121,66 @@ def load_novel_panels(panel_seeds, *, env_factory: Callable[[int], object] = mak
         observation, _ = env.reset(seed=int(panel_seed))
         image = np.asarray(observation, dtype=np.uint8).copy()
         board = board_mask(env.unwrapped)
+        truth = env_truth(env)
         panels.append(NovelPanel(
             int(panel_seed), image, patch_features(image, dtype=np.float64),
             patch_labels(env.unwrapped.functional_mask()), patch_labels(env.unwrapped.button_mask()),
             None if board is None else patch_labels(board),
+            *((None, None, None) if truth is None else
+              (np.asarray(truth.live, bool), np.asarray(truth.lookalike, bool), np.asarray(truth.reachable, bool))),
         ))
         env.close()
     return panels
+
+
+def env_truth(env):
+    """The physics truth of an env's panel (``live``, ``lookalike``, ``reachable``, each (R * C,)
+    bool), or None.
+
+    An env that knows its own truth offers ``patch_truth()``; for the MuJoCo doorbell env it is
+    simulated by :func:`thomas.buttons.truth.patch_truth` (once per panel, cached).
+    """
+    base = env.unwrapped
+    if hasattr(base, "patch_truth"):
+        return base.patch_truth()
+    if not (hasattr(base, "panel") and hasattr(base, "world")):
+        return None
+    from thomas.buttons.truth import patch_truth
+
+    return patch_truth(env)
+
+
+def detection_measures(scores: np.ndarray, live: np.ndarray, lookalike: np.ndarray,
+                       reachable: np.ndarray) -> dict[str, float]:
+    """Detection measures of Pr(V = buzzer | p) over the reachable patches S of one panel.
+
+    Parameters
+    ----------
+    scores : ndarray of shape (R * C,)
+        Pr(V = buzzer | p) of every patch.
+    live, lookalike, reachable : ndarray of shape (R * C,), bool
+        The panel's physics truth.
+
+    Returns
+    -------
+    dict
+        ``ap`` and ``precision_at_k`` (k = live patches of S) of live vs everything else in S;
+        ``lookalike_ap``: AP over the live and look-alike patches of S only (telling a dead
+        button from a live one); ``log_loss_bits`` and ``brier`` over S. NaN where S has no live
+        patch (and ``lookalike_ap`` also where it has no look-alike).
+    """
+    inside = np.asarray(reachable, bool)
+    scores_s, live_s = np.asarray(scores, np.float64)[inside], np.asarray(live, bool)[inside]
+    confusable = live_s | np.asarray(lookalike, bool)[inside]
+    has_lookalike = bool((confusable & ~live_s).any())
+    return {
+        "ap": average_precision(scores_s, live_s),
+        "lookalike_ap": average_precision(scores_s[confusable], live_s[confusable]) if has_lookalike
+        else float("nan"),
+        "precision_at_k": precision_at_k(scores_s, live_s),
+        "log_loss_bits": log_loss_bits(scores_s, live_s),
+        "brier": brier_score(scores_s, live_s),
+    }
 
 
 def board_mask(env) -> np.ndarray | None:

@@ -6,6 +6,7 @@ import math
 
 import numpy as np
 
+from thomas.buttons.measures import entropy_parts
 from thomas.buttons.refinement import elite_positions, refine_behaviours
 from thomas.errors import InputError
 from thomas.exploration import CandidatePatches, landing_distribution, make_strategy
@@ -129,11 +130,30 @@ class ButtonLearner:
         return (self._visual_cache if patches is None else self._visual_cache[patches]).copy()
 
     def conditional_entropy_bits(self) -> float:
-        """H(M | V) in bits over every patch of the image: the uncertainty between what the
-        visual model predicts and what the memory has verified, the quantity uncertainty
-        reduction lowers (logged per push for the phase analysis)."""
+        """H(M | V) in bits over every patch of the image, walls and floor included.
+
+        An unpressed patch has a uniform memory, so after k pressed patches of n this stays
+        above about 1 - (k / n)(1 - mean H(M | p)): it measures how much of the image has been
+        pressed (coverage) more than what was learned. :meth:`information_bits` over the
+        reachable patches S is the measure of the seed's uncertainty."""
         buzzer = self.visual_buzzer_probability()
         return conditional_entropy(np.column_stack([1.0 - buzzer, buzzer]), self.memory.probability())
+
+    def information_bits(self, patches=None) -> dict[str, float]:
+        """H(M), H(M | V) and I(M; V) in bits of the seed's mixture over ``patches`` (all if None).
+
+        Parameters
+        ----------
+        patches : array of int, optional
+            Patch indices, e.g. the reachable patches S of the training panel.
+
+        Returns
+        -------
+        dict with keys ``h_m_bits``, ``h_m_given_v_bits``, ``i_m_v_bits``
+            (:func:`thomas.buttons.measures.entropy_parts`)
+        """
+        buzzer = self.visual_buzzer_probability(patches)
+        return entropy_parts(np.column_stack([1.0 - buzzer, buzzer]), self.memory.probability(patches))
 
     def _random_decision(self, behaviour, predicted=None, std_px=np.nan) -> dict:
         """A push made without the forward model (warm-up, or no prediction inside the image)."""

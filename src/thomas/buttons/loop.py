@@ -11,17 +11,34 @@ import numpy as np
 import pandas as pd
 
 from thomas.buttons.config import ButtonsConfig, make_doorbell_env
-from thomas.buttons.evaluation import NovelPanel, detection_auc, load_novel_panels, novel_scores
+from thomas.buttons.evaluation import (
+    DETECTION_MEASURES,
+    NovelPanel,
+    detection_auc,
+    detection_measures,
+    env_truth,
+    load_novel_panels,
+    novel_scores,
+)
 from thomas.buttons.learner import ButtonLearner
+from thomas.buttons.measures import area_under_curve, pushes_to_threshold, surprise_bits
 from thomas.errors import InputError
 from thomas.vision.features import patch_features
 
-__all__ = ["ButtonsResult", "run_buttons", "SWITCHING_STRATEGY", "FORWARD_ERROR_WINDOW"]
+__all__ = ["ButtonsResult", "run_buttons", "SWITCHING_STRATEGY", "FORWARD_ERROR_WINDOW", "AULC_RANGE",
+           "SUCCESS_THRESHOLD", "AP_THRESHOLD"]
 
 SWITCHING_STRATEGY = "uncertainty_then_exploit"
 """The strategy whose switch from exploration to exploitation is logged (``switch_push``)."""
 FORWARD_ERROR_WINDOW = 10
 """Training pushes over which a checkpoint's ``train_forward_error_px`` median is taken."""
+AULC_RANGE = (10, 150)
+"""Training pushes between which the areas under the learning curves are taken (both must be
+checkpoints of the run; otherwise ``aulc_*`` is None)."""
+SUCCESS_THRESHOLD = 0.9
+"""``pushes_to_success_90``: the first checkpoint with exploitation success >= this."""
+AP_THRESHOLD = 0.5
+"""``pushes_to_ap_50``: the first checkpoint with mean novel-panel AP >= this."""
 
 
 @dataclass
@@ -32,22 +49,37 @@ class ButtonsResult:
     ----------
     config : ButtonsConfig
     pushes : DataFrame
-        One row per push, training and evaluation (column ``phase``).
+        One row per push, training and evaluation (column ``phase``). Training rows also carry
+        ``surprise_bits`` (-log2 Pr(V = o | p) of the observed outcome under the visual model
+        *before* the push was learned from; NaN if the press was not seen) and the learner's
+        state after the push: ``h_m_given_v_image_bits`` and, over S,
+        ``h_m_reachable_bits``, ``h_m_given_v_reachable_bits``, ``i_m_v_reachable_bits``.
     evaluation : DataFrame
         One row per checkpoint, every measure at every checkpoint: ``training_pushes``,
         ``n_eval_pushes``, ``success_rate`` (exploitation pushes that really rang),
         ``landing_in_chosen_rate`` (exploitation pushes whose tracked press fell in the chosen
         patch), ``eval_forward_error_px`` / ``train_forward_error_px`` (median forward-model
         error of the evaluation pushes / the last :data:`FORWARD_ERROR_WINDOW` training pushes),
-        ``h_m_given_v_bits`` (H(M|V) over all patches), ``exploring`` and ``switch_push`` (the
+        ``h_m_given_v_image_bits`` (H(M|V) over every patch of the image: a coverage measure),
+        ``h_m_reachable_bits``, ``h_m_given_v_reachable_bits``, ``i_m_v_reachable_bits`` (H(M),
+        H(M|V), I(M;V) over the training panel's reachable patches S),
+        ``surprise_bits_mean`` (mean prequential surprise of the training pushes since the
+        previous checkpoint), ``exploring`` and ``switch_push`` (the
         training push at which ``uncertainty_then_exploit`` switched, NaN before / for others),
-        ``auc_mean`` (all patches of each novel panel, caps vs everything else),
+        over the reachable patches S of the novel panels against their physics truth (mean over
+        panels): ``ap_mean``, ``lookalike_ap_mean``, ``precision_at_k_mean``,
+        ``log_loss_bits_mean``, ``brier_mean``, and one ``ap_panel_<seed>`` per panel
+        (:func:`~thomas.buttons.evaluation.detection_measures`); the earlier AUCs against cap
+        pixels: ``auc_mean`` (all patches of each novel panel, caps vs everything else),
         ``auc_board_mean`` (only the panel's patches: board, housings, caps -- not the walls),
         ``auc_in_buttons_mean`` (only patches that are mostly button: cap vs housing) and one
         ``auc_panel_<seed>`` column per novel panel. Without evaluation pushes the success,
         landing and evaluation-error columns are NaN; the rest is still recorded.
     summary : dict
-        Scalars: final success, final mean AUC, ``pushes_to_first_reliable`` (None if never).
+        Scalars: final success, final mean AUC and AP, ``pushes_to_first_reliable`` (None if
+        never), ``aulc_success`` / ``aulc_ap`` (mean level of the curve over
+        :data:`AULC_RANGE`), ``pushes_to_success_90`` / ``pushes_to_ap_50`` (first checkpoint
+        at the threshold; None = censored), ``mean_surprise_bits`` ...
     panel_image : ndarray (H, W, 3) uint8
     novel_image : ndarray (H, W, 3) uint8
         The first novel panel.
@@ -119,6 +151,8 @@ def run_buttons(
     env = env_factory(config.panel_seed)
     observation, _ = env.reset(seed=env_seed)
     panel_image = np.asarray(observation, dtype=np.uint8).copy()
+    truth = env_truth(env)
+    reachable = None if truth is None else np.flatnonzero(np.asarray(truth.reachable, bool))
     features = patch_features(panel_image, dtype=np.float64)
     space = env.action_space
     learner = ButtonLearner(features, panel_image.shape[:2], space.low, space.high, config, train_rng)
@@ -140,6 +174,15 @@ def run_buttons(
     evaluation: list[dict] = []
     first_reliable = None
     switch_push = None
+    surprises: list[float] = []
+
+    def state() -> dict:
+        """The learner's information measures after the latest push."""
+        entry = {"h_m_given_v_image_bits": learner.conditional_entropy_bits()}
+        parts = learner.information_bits(reachable) if reachable is not None and reachable.size else {}
+        for key in ("h_m_bits", "h_m_given_v_bits", "i_m_v_bits"):
+            entry[key.replace("_bits", "_reachable_bits")] = parts.get(key, np.nan)
+        return entry
 
     def evaluate(training_pushes: int) -> None:
         """Every measure at one checkpoint (exploitation pushes only if there is an eval env)."""
@@ -166,12 +209,14 @@ def run_buttons(
                  "landing_in_chosen_rate": landed / aimed if aimed else np.nan,
                  "eval_forward_error_px": _nanmedian(errors),
                  "train_forward_error_px": _nanmedian(train_errors),
-                 "h_m_given_v_bits": learner.conditional_entropy_bits(),
+                 **state(),
+                 "surprise_bits_mean": _nanmean(surprises),
                  "exploring": bool(getattr(learner.strategy, "exploring_", True)),
                  "switch_push": np.nan if switch_push is None else float(switch_push)}
-        aucs, aucs_board, aucs_in_buttons = [], [], []
+        aucs, aucs_board, aucs_in_buttons, panel_scores = [], [], [], []
         for panel in novel:
             scores = novel_scores(learner, panel.features)
+            panel_scores.append(scores)
             labels = panel.functional
             entry[f"auc_panel_{panel.panel_seed}"] = auc = detection_auc(scores, labels)
             aucs.append(auc)
@@ -181,6 +226,13 @@ def run_buttons(
         entry["auc_mean"] = _nanmean(aucs)
         entry["auc_board_mean"] = _nanmean(aucs_board)
         entry["auc_in_buttons_mean"] = _nanmean(aucs_in_buttons)
+        measured = [detection_measures(scores, panel.live, panel.lookalike, panel.reachable)
+                    for panel, scores in zip(novel, panel_scores) if panel.reachable is not None]
+        for key in DETECTION_MEASURES:
+            entry[f"{key}_mean"] = _nanmean([m[key] for m in measured])
+        for panel, m in zip((p for p in novel if p.reachable is not None), measured):
+            entry[f"ap_panel_{panel.panel_seed}"] = m["ap"]
+        surprises.clear()
         evaluation.append(entry)
 
     if 0 in checkpoints:
@@ -191,11 +243,16 @@ def run_buttons(
         info = _push(env, decision["behaviour"])
         location = _info_location(info)
         detected = bool(info.get("buzzer_detected", False))
+        seen = learner.patch_of(location)
+        surprise = np.nan if seen is None else \
+            float(surprise_bits(learner.visual_buzzer_probability([seen])[0], detected)[0])
         observed_patch = learner.learn(decision["behaviour"], location, detected)
         row = _row(decision, info, learner, "train", push + 1, push)
         row["observed_patch"] = -1 if observed_patch is None else observed_patch
         row["step_s"] = time.perf_counter() - started
-        row["h_m_given_v_bits"] = learner.conditional_entropy_bits()
+        row["surprise_bits"] = surprise
+        surprises.append(surprise)
+        row.update(state())
         rows.append(row)
         if first_reliable is None and learner.reliable():
             first_reliable = push + 1
@@ -222,6 +279,7 @@ def run_buttons(
         if first.on_board is not None:
             novel_board = first.on_board.reshape(learner.rows, learner.cols)
     final = evaluation[-1] if evaluation else {}
+    train_rows = pushes.loc[pushes.phase == "train"]
     summary = {
         **{f"config_{k}": (list(v) if isinstance(v, tuple) else v) for k, v in asdict(config).items()},
         "final_training_pushes": final.get("training_pushes"),
@@ -231,7 +289,14 @@ def run_buttons(
         "pushes_to_first_reliable": first_reliable,
         "final_auc_board_mean": final.get("auc_board_mean"),
         "final_landing_in_chosen_rate": final.get("landing_in_chosen_rate"),
-        "final_h_m_given_v_bits": final.get("h_m_given_v_bits"),
+        "final_h_m_given_v_bits": final.get("h_m_given_v_image_bits"),
+        "final_h_m_given_v_image_bits": final.get("h_m_given_v_image_bits"),
+        **{f"final_{key}": final.get(key) for key in (
+            "h_m_reachable_bits", "h_m_given_v_reachable_bits", "i_m_v_reachable_bits")},
+        **{f"final_{key}_mean": final.get(f"{key}_mean") for key in DETECTION_MEASURES},
+        "final_log_loss_mean": final.get("log_loss_bits_mean"),
+        **_curve_summary(evaluation_frame),
+        "mean_surprise_bits": _nanmean(train_rows["surprise_bits"]),
         "switch_push": switch_push,
         "refined_candidates": config.refined_candidates,
         "train_buzzer_rate": float(pushes.loc[pushes.phase == "train", "buzzer_detected"].mean()),
@@ -239,6 +304,29 @@ def run_buttons(
     }
     return ButtonsResult(config, pushes, evaluation_frame, summary, panel_image, novel_image,
                          novel_probability, novel_patches, novel_board)
+
+
+def _curve_summary(evaluation: pd.DataFrame) -> dict:
+    """Areas under the success and AP curves and pushes to their thresholds (None = censored or
+    not measured)."""
+    summary = {"aulc_success": None, "aulc_ap": None, "pushes_to_success_90": None, "pushes_to_ap_50": None}
+    if evaluation.empty:
+        return summary
+    pushes = evaluation["training_pushes"].to_numpy(dtype=np.float64)
+    start, stop = AULC_RANGE
+    for column, aulc_key, threshold, threshold_key in (
+            ("success_rate", "aulc_success", SUCCESS_THRESHOLD, "pushes_to_success_90"),
+            ("ap_mean", "aulc_ap", AP_THRESHOLD, "pushes_to_ap_50")):
+        if column not in evaluation:
+            continue
+        values = evaluation[column].to_numpy(dtype=np.float64)
+        if start in pushes and stop in pushes:
+            inside = (pushes >= start) & (pushes <= stop)
+            if np.isfinite(values[inside]).all():
+                summary[aulc_key] = area_under_curve(pushes, values, start=start, stop=stop)
+        if np.isfinite(values).any():
+            summary[threshold_key] = pushes_to_threshold(pushes, np.nan_to_num(values, nan=-np.inf), threshold)
+    return summary
 
 
 def _nanmedian(values) -> float:
