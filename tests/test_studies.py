@@ -52,9 +52,10 @@ def test_buttons_curve_is_a_trailing_mean_of_the_pushes():
     rolled = np.convolve(full["buzzer"], np.ones(window) / window, mode="valid")
     np.testing.assert_allclose(table["buzzer_rate"], rolled)
     assert (full["forward_error_px"] >= 0).all()
-    # H(M|V) over all patches: at most 1 bit (binary M) and not smoothed by the window
-    assert ((table["h_m_given_v_bits"] > 0) & (table["h_m_given_v_bits"] <= 1.0 + 1e-12)).all()
-    np.testing.assert_array_equal(table["h_m_given_v_bits"], full["h_m_given_v_bits"].iloc[window - 1:])
+    # H(M|V) over all patches and over S: at most 1 bit (binary M) and not smoothed by the window
+    for metric in BUTTONS_STATE_METRICS:
+        assert ((table[metric] > 0) & (table[metric] <= 1.0 + 1e-12)).all()
+        np.testing.assert_array_equal(table[metric], full[metric].iloc[window - 1:])
 
 
 @pytest.mark.parametrize("function, config, message", [

@@ -58,7 +58,7 @@ BUTTONS_METRIC_SOURCES = {
     "visual_p_buzzer": "visual_p_buzzer",
 }
 """Metric column -> per-push column of ``ButtonsResult.pushes`` it is the trailing mean of."""
-BUTTONS_STATE_METRICS = ("h_m_given_v_bits",)
+BUTTONS_STATE_METRICS = ("h_m_given_v_image_bits", "h_m_given_v_reachable_bits")
 """Per-push columns taken as they are (states of the learner after the push, not outcomes)."""
 
 
@@ -197,7 +197,8 @@ def buttons_curve(config: dict, seed: int) -> pd.DataFrame:
         Pushes without a value (before the forward model is used, fingertip not seen) are skipped
         in the mean; a window with none carries the previous value forward (or the next one
         backward at the start). Plus ``buzzer`` (the push's own 0/1 outcome) and, untouched,
-        ``h_m_given_v_bits`` (H(M|V) over all image patches after the push, bits).
+        ``h_m_given_v_image_bits`` and ``h_m_given_v_reachable_bits`` (H(M|V) after the push over
+        every image patch and over the reachable patches S, bits).
     """
     from thomas.buttons import run_buttons
 
