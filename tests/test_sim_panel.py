@@ -6,7 +6,7 @@ import pytest
 
 from thomas.errors import InputError
 from thomas.sim.panel import (
-    MAX_BUTTONS,
+    CLASSIC_MAX_BUTTONS,
     MIN_RIM_M,
     ButtonSpec,
     PanelSpec,
@@ -23,7 +23,7 @@ def _button(**changes) -> ButtonSpec:
 @pytest.mark.parametrize("seed", range(12))
 def test_generated_panels_are_valid_and_varied(seed):
     panel = generate_panel(seed)
-    assert 1 <= len(panel.buttons) <= MAX_BUTTONS
+    assert 1 <= len(panel.buttons) <= CLASSIC_MAX_BUTTONS
     panel.validate()
     for button in panel.buttons:
         assert button.housing_half_m[0] - button.cap_half_m[0] >= MIN_RIM_M - 1e-12
@@ -35,7 +35,7 @@ def test_same_seed_same_panel_and_different_seeds_differ():
     shapes = {b.shape for s in range(20) for b in generate_panel(s).buttons}
     counts = {len(generate_panel(s).buttons) for s in range(40)}
     assert shapes == {"round", "square", "rect"}
-    assert min(counts) <= 2 and max(counts) == MAX_BUTTONS
+    assert min(counts) <= 2 and max(counts) == CLASSIC_MAX_BUTTONS
 
 
 def test_json_round_trip():
@@ -46,8 +46,8 @@ def test_json_round_trip():
 @pytest.mark.parametrize(
     ("buttons", "message"),
     [
-        ((), "1-7 buttons"),
-        (tuple(_button(centre_m=(0.05 * (i % 4) - 0.08, 0.05 * (i // 4))) for i in range(8)), "1-7 buttons"),
+        ((), "1-10 buttons"),
+        (tuple(_button(centre_m=(0.036 * (i % 6) - 0.09, 0.036 * (i // 6) - 0.03)) for i in range(11)), "1-10 buttons"),
         ((_button(cap_half_m=(0.018, 0.018)),), "smaller than its housing"),
         ((_button(shape="hexagon"),), "unknown shape"),
         ((_button(cap_rgb=(1.0, 0.0, 0.0)),), "reserved for the colour markers"),

@@ -25,7 +25,8 @@ from thomas.sim.markers import (
     Marker,
     marker_set,
 )
-from thomas.sim.panel import LOOKALIKE_PREFIX, PanelSpec, panel_elements
+from thomas.sim.lighting import apply_light
+from thomas.sim.panel import LOOKALIKE_PREFIX, PanelSpec, panel_elements, panel_textures
 
 #: The arm's joints, base to tip (also the actuator names).
 JOINTS = ("waist", "shoulder", "elbow", "wrist_pitch", "wrist_roll")
@@ -122,6 +123,8 @@ def build_world_xml(
         worldbody.append(body)
         contact.extend(excludes)
         asset.extend(materials)
+        if panel.light is not None:
+            apply_light(room, panel.light)
     for geom in room.iter("geom"):
         marker = markers.get(geom.get("name", ""))
         if marker is not None:
@@ -149,10 +152,23 @@ class World:
         self.panel = panel
         self.xml = build_world_xml(panel=panel, second_arm=second_arm, static_markers=static_markers)
         self.model = mujoco.MjModel.from_xml_string(self.xml)
+        if panel is not None:
+            self._draw_textures(panel_textures(panel))
         self.data = mujoco.MjData(self.model)
         self.markers: tuple[Marker, ...] = marker_set(second_arm=second_arm, static=static_markers)
         self.has_second_arm = second_arm
         mujoco.mj_forward(self.model, self.data)
+
+    def _draw_textures(self, textures: dict[str, np.ndarray]) -> None:
+        """Write texture pixels into the compiled model (before any renderer uploads them)."""
+        model = self.model
+        for name, image in textures.items():
+            index = self._id(self._mujoco.mjtObj.mjOBJ_TEXTURE, name)
+            shape = (model.tex_height[index], model.tex_width[index], model.tex_nchannel[index])
+            if image.shape != shape:
+                raise ValueError(f"texture {name!r} is {image.shape}, the model's is {shape}")
+            start = model.tex_adr[index]
+            model.tex_data[start:start + image.size] = image.ravel()
 
     # --- names -> indices ---------------------------------------------------------------------
     def _id(self, kind, name: str) -> int:
