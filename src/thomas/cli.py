@@ -557,14 +557,19 @@ def buttons(
 
     table = Table(title=f"buttons: {strategy}, {pushes} pushes, seed {seed}")
     for column in ("training pushes", "exploitation success", "landed in chosen patch", "novel AUC",
-                   "novel AUC board", "novel AUC in buttons"):
+                   "novel AUC board", "novel AUC in buttons", "novel AP (S)", "look-alike AP",
+                   "log-loss (S, bits)", "H(M|V) (S, bits)"):
         table.add_column(column, justify="right")
     for _, row in result.evaluation.iterrows():
         table.add_row(str(int(row.training_pushes)), f"{row.success_rate:.0%}",
                       f"{row.get('landing_in_chosen_rate', float('nan')):.0%}",
                       f"{row.get('auc_mean', float('nan')):.3f}",
                       f"{row.get('auc_board_mean', float('nan')):.3f}",
-                      f"{row.get('auc_in_buttons_mean', float('nan')):.3f}")
+                      f"{row.get('auc_in_buttons_mean', float('nan')):.3f}",
+                      f"{row.get('ap_mean', float('nan')):.3f}",
+                      f"{row.get('lookalike_ap_mean', float('nan')):.3f}",
+                      f"{row.get('log_loss_bits_mean', float('nan')):.3f}",
+                      f"{row.get('h_m_given_v_reachable_bits', float('nan')):.4f}")
     console.print(table)
     reliable = result.summary["pushes_to_first_reliable"]
     console.print(f"first reliable press after {reliable if reliable is not None else '(never)'} pushes")
