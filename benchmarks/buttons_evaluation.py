@@ -56,12 +56,14 @@ SECOND_BASELINE_STRATEGY = "exploitation"
 _NOVEL_PANELS = None
 
 
-def _init_worker(novel_seeds) -> None:
+def _init_worker(novel_seeds, panel_family="classic") -> None:
     os.environ.setdefault("MUJOCO_GL", "egl")
     global _NOVEL_PANELS
-    from thomas.buttons import load_novel_panels
+    from functools import partial
 
-    _NOVEL_PANELS = load_novel_panels(novel_seeds)
+    from thomas.buttons import load_novel_panels, make_doorbell_env
+
+    _NOVEL_PANELS = load_novel_panels(novel_seeds, env_factory=partial(make_doorbell_env, panel_family=panel_family))
 
 
 def parse_strategy(spec: str) -> tuple[str, dict]:
@@ -78,19 +80,23 @@ def parse_strategy(spec: str) -> tuple[str, dict]:
 
 
 def _run_one(job) -> str:
-    spec, seed, panel_seed, pushes, landing, out = job
-    from thomas.buttons import ButtonsConfig, run_buttons, save_result
+    spec, seed, panel_seed, pushes, landing, out, checkpoints, panel_family = job
+    from functools import partial
+
+    from thomas.buttons import ButtonsConfig, make_doorbell_env, run_buttons, save_result
 
     name, overrides = parse_strategy(spec)
     folder = Path(out) / "runs" / f"{spec.replace(':', '_').replace(',', '_').replace('=', '-')}-panel{panel_seed}-seed{seed}"
     if (folder / "summary.json").exists():
         return f"{folder.name}: kept"
     started = time.perf_counter()
-    checkpoints = tuple(c for c in (25, 50, 100, 150, 200) if c <= pushes)
+    checkpoints = tuple(c for c in checkpoints if c <= pushes)
     config = ButtonsConfig(**{"landing": landing, **overrides}, strategy=name, n_pushes=pushes,
                            seed=seed, panel_seed=panel_seed, checkpoints=checkpoints,
-                           novel_panel_seeds=tuple(p.panel_seed for p in _NOVEL_PANELS))
-    result = run_buttons(config, novel_panels=_NOVEL_PANELS)
+                           novel_panel_seeds=tuple(p.panel_seed for p in _NOVEL_PANELS),
+                           panel_family=panel_family)
+    result = run_buttons(config, novel_panels=_NOVEL_PANELS,
+                         env_factory=partial(make_doorbell_env, panel_family=panel_family))
     result.summary["wall_s"] = time.perf_counter() - started
     result.summary["label"] = spec
     save_result(result, folder)
@@ -138,6 +144,14 @@ MEASURES = {
     "auc": ("auc_mean", False, "novel-panel AUC, whole image"),
     "auc_board": ("auc_board_mean", False, "novel-panel AUC, panel board only"),
     "auc_in_buttons": ("auc_in_buttons_mean", False, "novel-panel AUC, within buttons (cap vs housing)"),
+    "ap": ("ap_mean", False, "novel-panel AP over the reachable patches S (physics truth)"),
+    "lookalike_ap": ("lookalike_ap_mean", False, "novel-panel look-alike AP (live vs look-alike patches of S)"),
+    "precision_at_k": ("precision_at_k_mean", False, "novel-panel precision@k over S (k = live patches)"),
+    "log_loss": ("log_loss_bits_mean", False, "novel-panel log-loss over S (bits per patch)"),
+    "brier": ("brier_mean", False, "novel-panel Brier score over S"),
+    "h_m_given_v_s": ("h_m_given_v_reachable_bits", False, "H(M|V) over the training panel's S (bits)"),
+    "i_m_v_s": ("i_m_v_reachable_bits", False, "I(M;V) over the training panel's S (bits)"),
+    "surprise": ("surprise_bits_mean", False, "prequential surprise since the previous checkpoint (bits per push)"),
 }
 """Per-checkpoint measure -> (evaluation column, shown in percent, title)."""
 PAIRED = (("success", 150), ("landing", 150), ("auc", 200), ("auc_board", 200), ("auc_in_buttons", 200))
@@ -340,6 +354,10 @@ def main() -> None:
                         help="fixed: every run on --panel; per-seed: run i on panel seed i")
     parser.add_argument("--panel", type=int, default=0)
     parser.add_argument("--landing", default="point", help="landing mode of every run (point, distribution)")
+    parser.add_argument("--panel-family", default="classic", help="panel family of every panel (thomas.sim.panel)")
+    parser.add_argument("--novel-panels", type=int, nargs="*", default=None,
+                        help="novel panel seeds (default: DEFAULT_NOVEL_PANEL_SEEDS)")
+    parser.add_argument("--checkpoints", type=int, nargs="*", default=[25, 50, 100, 150, 200])
     parser.add_argument("--workers", type=int, default=1)
     parser.add_argument("--out", type=Path, default=Path("runs/buttons-eval"))
     parser.add_argument("--table-only", action="store_true")
@@ -356,12 +374,13 @@ def main() -> None:
     strategies = args.strategies or available_strategies()
     if not args.table_only:
         jobs = [(strategy, seed, seed if args.panels == "per-seed" else args.panel, args.pushes,
-                 args.landing, str(args.out))
+                 args.landing, str(args.out), tuple(args.checkpoints), args.panel_family)
                 for seed in range(args.first_seed, args.first_seed + args.seeds)
                 for strategy in strategies]
         context = multiprocessing.get_context("spawn")
         with context.Pool(args.workers, initializer=_init_worker,
-                          initargs=(DEFAULT_NOVEL_PANEL_SEEDS,)) as pool:
+                          initargs=(tuple(args.novel_panels or DEFAULT_NOVEL_PANEL_SEEDS),
+                                    args.panel_family)) as pool:
             for done, message in enumerate(pool.imap_unordered(_run_one, jobs), start=1):
                 print(f"[{done}/{len(jobs)}] {message}", flush=True)
     table = tabulate(args.out)

@@ -6,7 +6,9 @@
   acoustic outcome (seed, Fig. 8).
 * :func:`plot_novel_heatmap` -- the visual model's Pr(V = buzzer | p) over a *novel* panel, with
   the true functional patches outlined.
-* :func:`write_figures` -- all three from a run folder written by
+* :func:`plot_learning_curves` -- several measures vs training pushes, one line per strategy
+  with its interval (computed by the caller: ``mean``, ``low``, ``high`` columns);
+* :func:`write_figures` -- the first three from a run folder written by
   :func:`thomas.buttons.storage.save_result`.
 
 Matplotlib is used through :class:`matplotlib.figure.Figure` objects only (no pyplot state, no
@@ -25,8 +27,8 @@ from scipy import stats
 
 from thomas.io.atomic import FIGURE_DPI, save_figure
 
-__all__ = ["plot_success_curve", "plot_press_cloud", "plot_novel_heatmap", "write_figures",
-           "save_figure", "FIGURE_FILES"]
+__all__ = ["plot_success_curve", "plot_press_cloud", "plot_novel_heatmap", "plot_learning_curves",
+           "write_figures", "save_figure", "FIGURE_FILES"]
 
 FIGURE_FILES = {
     "success": "fig6_success.png",
@@ -73,6 +75,35 @@ def plot_success_curve(evaluation: pd.DataFrame, *, ax=None):
     ax.set_xlim(left=0)
     ax.grid(alpha=0.3)
     ax.legend(fontsize="small")
+    return figure
+
+
+def plot_learning_curves(curves: pd.DataFrame, titles: dict[str, str]):
+    """Learning curves of several measures, one panel per measure, one line per strategy.
+
+    Parameters
+    ----------
+    curves : DataFrame
+        Columns ``measure``, ``strategy``, ``training_pushes``, ``mean``, ``low``, ``high`` (the
+        interval is drawn as a band; computing it is the caller's).
+    titles : dict of measure -> axis label
+        Which measures to draw, in order.
+
+    Returns
+    -------
+    matplotlib Figure
+    """
+    figure = Figure(figsize=(4.2 * len(titles), 3.6), dpi=FIGURE_DPI, layout="constrained")
+    axes = figure.subplots(1, len(titles), squeeze=False)[0]
+    for ax, (measure, title) in zip(axes, titles.items()):
+        for strategy, group in curves[curves.measure == measure].groupby("strategy", sort=True):
+            group = group.sort_values("training_pushes")
+            line = ax.plot(group.training_pushes, group["mean"], marker="o", markersize=3, label=strategy)[0]
+            ax.fill_between(group.training_pushes, group["low"], group["high"], color=line.get_color(), alpha=0.15)
+        ax.set_xlabel("training pushes")
+        ax.set_ylabel(title)
+        ax.grid(alpha=0.3)
+    axes[0].legend(fontsize="x-small")
     return figure
 
 
