@@ -14,7 +14,9 @@ Drawn from the panel seed alone (:func:`thomas.sim.panel.generate_panel` with
   at another brightness (a quarter) or differs only a little in brightness (a quarter);
 * **1-10 live buttons**, then **1-4 dead buttons** of the same styles, all placed so that the
   whole cap lies where the robot's pushes land (:data:`~thomas.sim.panel.BUTTON_REGION_HALF_M`
-  around the default board centre, in the world), without overlap;
+  around the default board centre, in the world), without overlap; crowded panels get smaller
+  buttons (:data:`CROWDING_SHRINK_M`).  Over panel seeds 0-199 the live counts 1-10 are about
+  equally common, except 10 (5 of 200: a full board takes fewer);
 * **decorations** (:mod:`thomas.sim.lookalike`): a name plate (half the panels), a speaker
   grille (40 %), 0, 2 or 4 corner screws, 0-3 LEDs and 0-3 stickers in cap-like colours, each
   placed with a gap to the buttons; about half of them inside the region the robot can press;
@@ -38,6 +40,8 @@ from thomas.sim.panel import (
     BOARD_TEXTURES,
     BUTTON_REGION_HALF_M,
     BUZZER_RANGE_HZ,
+    CAP_PROTRUSION_M,
+    HOUSING_DEPTH_M,
     MAX_BUTTONS,
     MIN_BUTTONS,
     MIN_HOUSING_GAP_M,
@@ -63,6 +67,9 @@ ROLL_RANGE_RAD = 0.07
 #: Buttons: housing half-size range (m; smaller than classic so that 10 fit), cap ratio range,
 #: dead buttons per panel.
 HOUSING_HALF_RANGE_M = (0.013, 0.024)
+#: Crowded panels get smaller buttons: the largest housing half-size shrinks by CROWDING_SHRINK_M
+#: per button (live and dead) beyond CROWDING_FROM.
+CROWDING_SHRINK_M, CROWDING_FROM = 0.001, 5
 CAP_RATIO_RANGE = (0.5, 0.75)
 MIN_DEAD_BUTTONS, MAX_DEAD_BUTTONS = 1, 4
 SHARED_STYLE_PROBABILITY = 0.5
@@ -97,35 +104,43 @@ class _Layout:
         self.centre = pose.centre_m()
         self.taken: list[tuple[np.ndarray, np.ndarray, float]] = []  # (centre, half, gap)
 
-    def in_region(self, centre, half) -> bool:
-        """Every corner of the box (centre +- half) maps into the pressable world region."""
-        corners = np.array([[sx * half[0], sy * half[1], 0.0] for sx in (-1, 1) for sy in (-1, 1)])
-        world = self.centre + (corners + [centre[0], centre[1], 0.0]) @ self.rotation.T
-        return bool(np.all(np.abs(world[:, 1]) <= BUTTON_REGION_HALF_M[0])
-                    and np.all(np.abs(world[:, 2] - PANEL_CENTRE_Z_M) <= BUTTON_REGION_HALF_M[1]))
+    def in_region(self, centres, half) -> np.ndarray:
+        """(n,) bool: every corner of the boxes at centres (n, 2) +- half, from the board's front to
+        a cap's front, maps into the pressable world region."""
+        centres = np.atleast_2d(centres)
+        corners = np.array([[sx * half[0], sy * half[1], w] for sx in (-1, 1) for sy in (-1, 1)
+                            for w in (0.0, HOUSING_DEPTH_M + CAP_PROTRUSION_M)])
+        points = np.concatenate([centres, np.zeros((len(centres), 1))], axis=1)
+        world = self.centre + (points[:, None, :] + corners[None]) @ self.rotation.T  # (n, 8, 3)
+        return (np.all(np.abs(world[..., 1]) <= BUTTON_REGION_HALF_M[0], axis=1)
+                & np.all(np.abs(world[..., 2] - PANEL_CENTRE_Z_M) <= BUTTON_REGION_HALF_M[1], axis=1))
 
-    def fits(self, centre, half, gap: float) -> bool:
-        if np.any(np.abs(centre) + half > self.half):
-            return False
+    def fits(self, centres, half, gap: float) -> np.ndarray:
+        """(n,) bool: boxes at centres (n, 2) +- half lie on the board, ``gap`` clear of everything taken."""
+        centres = np.atleast_2d(centres)
+        ok = np.all(np.abs(centres) + half <= self.half, axis=1)
         for other, other_half, other_gap in self.taken:
-            separation = np.abs(centre - other) - half - other_half
-            if separation.max() < max(gap, other_gap):
-                return False
-        return True
+            separation = np.abs(centres - other) - half - other_half
+            ok &= separation.max(axis=1) >= max(gap, other_gap)
+        return ok
 
     def take(self, centre, half, gap: float) -> None:
         self.taken.append((np.asarray(centre, float), np.asarray(half, float), gap))
 
-    def draw(self, rng, half, gap: float, *, pressable: bool):
-        """A free centre (u, v) for a box of half-extents ``half``, or None after the tries."""
-        for _ in range(_PLACEMENT_TRIES):
-            centre = rng.uniform(-self.half + half, self.half - half)
-            if pressable and not self.in_region(centre, half):
-                continue
-            if self.fits(centre, half, gap):
-                self.take(centre, half, gap)
-                return tuple(float(c) for c in centre)
-        return None
+    def place(self, rng, half, gap: float, *, region_half=None):
+        """A free centre (u, v) for a box of half-extents ``half``, or None: the first of
+        :data:`_PLACEMENT_TRIES` uniform draws that fits (with ``region_half``: whose box of those
+        half-extents also lies in the pressable region)."""
+        half = np.asarray(half, float)
+        centres = rng.uniform(-self.half + half, self.half - half, size=(_PLACEMENT_TRIES, 2))
+        ok = self.fits(centres, half, gap)
+        if region_half is not None:
+            ok &= self.in_region(centres, np.asarray(region_half, float))
+        if not ok.any():
+            return None
+        centre = centres[int(np.argmax(ok))]
+        self.take(centre, half, gap)
+        return float(centre[0]), float(centre[1])
 
 
 def _button_style(rng: np.random.Generator) -> dict:
@@ -145,9 +160,9 @@ def _button_style(rng: np.random.Generator) -> dict:
     return {"shape": shape, "housing_rgb": housing, "cap_rgb": cap}
 
 
-def _button(rng, style: dict, layout: _Layout) -> ButtonSpec | None:
+def _button(rng, style: dict, layout: _Layout, largest_half_m: float) -> ButtonSpec | None:
     shape = style["shape"]
-    half = float(rng.uniform(*HOUSING_HALF_RANGE_M))
+    half = float(rng.uniform(HOUSING_HALF_RANGE_M[0], largest_half_m))
     if shape in ("round", "square"):
         housing = (half, half)
     else:
@@ -160,14 +175,11 @@ def _button(rng, style: dict, layout: _Layout) -> ButtonSpec | None:
         cap = (min(cap), min(cap))
     buzzer_hz = float(rng.uniform(*BUZZER_RANGE_HZ))
     # The cap must lie in the pressable region; the housing must fit with its gap.
-    for _ in range(_PLACEMENT_TRIES):
-        centre = rng.uniform(-layout.half + housing, layout.half - housing)
-        if layout.in_region(centre, np.array(cap)) and layout.fits(centre, np.array(housing), MIN_HOUSING_GAP_M):
-            layout.take(centre, housing, MIN_HOUSING_GAP_M)
-            return ButtonSpec(shape=shape, centre_m=(float(centre[0]), float(centre[1])), housing_half_m=housing,
-                              cap_half_m=cap, housing_rgb=style["housing_rgb"], cap_rgb=style["cap_rgb"],
-                              buzzer_hz=buzzer_hz)
-    return None
+    centre = layout.place(rng, housing, MIN_HOUSING_GAP_M, region_half=cap)
+    if centre is None:
+        return None
+    return ButtonSpec(shape=shape, centre_m=centre, housing_half_m=housing, cap_half_m=cap,
+                      housing_rgb=style["housing_rgb"], cap_rgb=style["cap_rgb"], buzzer_hz=buzzer_hz)
 
 
 def _board(rng: np.random.Generator) -> tuple[str | None, tuple[float, float, float]]:
@@ -212,7 +224,7 @@ def _decorations(rng: np.random.Generator, layout: _Layout, cap_colours: list) -
     decorations = []
     for kind, shape, half, height, rgb in wanted:
         pressable = bool(rng.random() < INSIDE_REGION_PROBABILITY)
-        centre = layout.draw(rng, np.array(half), gap, pressable=pressable)
+        centre = layout.place(rng, half, gap, region_half=half if pressable else None)
         if centre is not None:
             decorations.append(Decoration(kind=kind, shape=shape, centre_m=centre, half_m=tuple(half),
                                           height_m=height, rgb=rgb, texture_seed=int(rng.integers(2**31))))
@@ -223,7 +235,7 @@ def _decorations(rng: np.random.Generator, layout: _Layout, cap_colours: list) -
     corners = [(-1, 1), (1, -1), (1, 1), (-1, -1)][:n_screws]
     for su, sv in corners:
         centre = np.array([su * (layout.half[0] - inset), sv * (layout.half[1] - inset)])
-        if layout.fits(centre, np.array([radius, radius]), gap):
+        if layout.fits(centre, np.array([radius, radius]), gap)[0]:
             layout.take(centre, (radius, radius), gap)
             decorations.append(Decoration(kind="screw", shape="round", centre_m=(float(centre[0]), float(centre[1])),
                                           half_m=(radius, radius), height_m=0.002, rgb=screw_rgb,
@@ -263,11 +275,14 @@ class RealisticPanels(PanelFamily):
         n_live = int(rng.integers(MIN_BUTTONS, MAX_BUTTONS + 1))
         n_dead = int(rng.integers(MIN_DEAD_BUTTONS, MAX_DEAD_BUTTONS + 1))
         live, dead = [], []
-        for target, count in ((live, n_live), (dead, n_dead)):
-            for _ in range(count):
-                button = _button(rng, style if shared else _button_style(rng), layout)
-                if button is not None:
-                    target.append(button)
+        # One live and one dead button first (the board is empty enough for both), then the rest.
+        order = [live, dead] + [live] * (n_live - 1) + [dead] * (n_dead - 1)
+        largest = max(HOUSING_HALF_RANGE_M[0] + 0.002,
+                      HOUSING_HALF_RANGE_M[1] - CROWDING_SHRINK_M * max(0, len(order) - CROWDING_FROM))
+        for target in order:
+            button = _button(rng, style if shared else _button_style(rng), layout, largest)
+            if button is not None:
+                target.append(button)
         decorations = _decorations(rng, layout, [b.cap_rgb for b in (*live, *dead)])
         return PanelSpec(
             buttons=tuple(live), board_rgb=board_rgb, seed=seed if isinstance(seed, int) else None,
