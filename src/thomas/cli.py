@@ -22,8 +22,15 @@ from typing import Callable
 import typer
 from rich.console import Console
 from rich.text import Text
+from typer.core import TyperGroup
+
+try:  # typer vendors click since 0.26; its usage errors are that copy's classes
+    from typer._click import exceptions as click_errors
+except ImportError:  # pragma: no cover - older typer on the real click
+    from click import exceptions as click_errors
 
 from thomas import __version__
+from thomas.params import BUDGET, Choice, Integer, Real, Seed, check
 from thomas.errors import (
     EXIT_BAD_INPUT,
     EXIT_MISSING_EXTRA,
@@ -34,8 +41,47 @@ from thomas.errors import (
     require_extra,
 )
 
+class _OneLineErrors(TyperGroup):
+    """The app's command group: a usage error -- a value of the wrong type (``--alpha abc``), an
+    unknown option, a missing argument -- is one ``error:`` line naming the option and exit 2, as
+    an :class:`InputError` is, instead of a usage box."""
+
+    def main(self, args=None, prog_name=None, complete_var=None, standalone_mode=True, **extra):
+        if not standalone_mode:
+            return super().main(args, prog_name, complete_var, standalone_mode=False, **extra)
+        try:
+            code = super().main(args, prog_name, complete_var, standalone_mode=False, **extra)
+        except click_errors.NoArgsIsHelpError:  # a bare group: show its help, as before
+            return super().main(args, prog_name, complete_var, standalone_mode=True, **extra)
+        except click_errors.UsageError as error:
+            _print_error(_usage_line(error))
+            sys.exit(EXIT_BAD_INPUT)
+        except click_errors.ClickException as error:
+            _print_error(error.format_message())
+            sys.exit(error.exit_code)
+        except typer.Abort:
+            err_console.print("Aborted!", markup=False, highlight=False)
+            sys.exit(1)
+        sys.exit(code if isinstance(code, int) else 0)
+
+
+def _usage_line(error) -> str:
+    """``--alpha: 'abc' is not a valid float (see thomas selfdetect --help)``."""
+    param = getattr(error, "param", None)
+    if isinstance(error, click_errors.BadParameter) \
+            and not isinstance(error, click_errors.MissingParameter) \
+            and param is not None:
+        name = max(param.opts, key=len) if param.opts else str(param.name)
+        text = f"{name if param.param_type_name == 'option' else name.upper()}: {error.message}"
+    else:
+        text = error.format_message()
+    command = error.ctx.command_path if error.ctx is not None else "thomas"
+    return f"{text.rstrip('.')} (see {command} --help)"
+
+
 app = typer.Typer(
     name="thomas",
+    cls=_OneLineErrors,
     help="Robots that reduce uncertainty in their own representations: self-detection, "
     "button learning, phase transitions.",
     no_args_is_help=True,
@@ -47,10 +93,10 @@ app.add_typer(phase_app, name="phase")
 
 console = Console()
 err_console = Console(stderr=True)
-MAX_CANDIDATES = 100_000
+MAX_CANDIDATES = BUDGET.candidates
 """Most candidate behaviours per push (each is an LWPR prediction and a landing distribution)."""
-MAX_EVAL_PUSHES = 10_000
-MAX_PUSHES = 1_000_000
+MAX_EVAL_PUSHES = BUDGET.eval_pushes
+MAX_PUSHES = BUDGET.pushes
 
 
 def _print_error(message: str) -> None:
@@ -112,30 +158,20 @@ def reports_input_errors(command: Callable) -> Callable:
 def _check_number(option: str, value: float | None, *, above: float | None = None,
                   at_least: float | None = None, below: float | None = None,
                   at_most: float | None = None) -> None:
-    """Raise :class:`InputError` unless ``value`` is finite and inside the given bounds."""
+    """Raise :class:`InputError` unless ``value`` is finite and inside the given bounds
+    (:class:`thomas.params.Real`; ``None`` is not checked)."""
     if value is None:
         return
-    bounds = []
-    if above is not None:
-        bounds.append(f"> {above:g}")
-    if at_least is not None:
-        bounds.append(f">= {at_least:g}")
-    if below is not None:
-        bounds.append(f"< {below:g}")
-    if at_most is not None:
-        bounds.append(f"<= {at_most:g}")
-    wanted = f"a finite number {' and '.join(bounds)}".strip()
-    ok = math.isfinite(value) and not (
-        (above is not None and not value > above) or (at_least is not None and not value >= at_least)
-        or (below is not None and not value < below) or (at_most is not None and not value <= at_most)
-    )
-    if not ok:
-        raise InputError(f"must be {wanted}, got {value:g}", option=option)
+    low = above if above is not None else at_least
+    high = below if below is not None else at_most
+    closed = {(True, True): "both", (True, False): "left", (False, True): "right",
+              (False, False): "neither"}[(above is None, below is None)]
+    check(option, value, Real(low, high, closed=closed))
 
 
 def _check_seed(option: str, value: int) -> None:
-    if value < 0:
-        raise InputError(f"a seed must be a non-negative integer, got {value}", option=option)
+    """A seed option: an integer in ``[0, MAX_SEED]`` (seeds are stored as 64-bit integers)."""
+    check(option, value, Seed())
 
 
 def _check_output_file(option: str, path: str | None, *, figure: bool = False) -> None:
@@ -166,8 +202,18 @@ def _check_output_folder(option: str, path: str) -> None:
     _check_creatable(option, target)
 
 
+PSEUDO_FILESYSTEMS = (Path("/proc"), Path("/sys"))
+"""Kernel interfaces, not storage: nothing can be created under them (even as root, whom
+``os.access`` lets through)."""
+
+
 def _check_creatable(option: str, folder: Path) -> None:
     existing = folder.absolute()
+    resolved = folder.resolve()
+    for root in PSEUDO_FILESYSTEMS:
+        if resolved == root or root in resolved.parents:
+            raise InputError(f"is under {root}, a kernel interface where no output can be written",
+                             option=option, path=folder)
     while not existing.exists():
         existing = existing.parent
     if not existing.is_dir():
@@ -212,9 +258,9 @@ def main(
 # --- self-detection (issue 4): selfdetect, babble ---------------------------------------------
 
 _SELFDETECT_TESTS = ("circular-shift", "schedule-redraw", "g-test", "p-star", "transfer-entropy")
-MAX_SIMULATED_S = 86_400.0
+MAX_SIMULATED_S = BUDGET.simulated_s
 """Longest simulated babbling (``--duration``, ``--babbling-s``): one day of robot time."""
-MAX_FPS = 1000.0
+MAX_FPS = BUDGET.fps
 """Fastest simulated camera (``--fps``)."""
 
 
@@ -323,8 +369,16 @@ def selfdetect(
     law: str = typer.Option(None, "--law", help="schedule-redraw: the law the robot babbled by, "
                             "uniform:MIN,MAX or shifted-exponential:MIN,MEAN_WAIT (s); default: the "
                             "recording's own gaps resampled (approximate)."),
+    image_topic: str = typer.Option(None, "--image-topic", help="Video input: the image topic of the "
+                                    "MCAP file / ROS 2 bag given as the second argument."),
+    mask: str = typer.Option(None, "--mask", help="Video input: write the self mask (PNG) here."),
+    patch: int = typer.Option(10, "--patch", help="Video input: region side, pixels."),
+    downscale: int = typer.Option(2, "--downscale", help="Video input: average k x k pixels first."),
 ) -> None:
-    """Which tracked features are the robot itself? I(M;D) per feature, tested, FDR-controlled."""
+    """Which tracked features are the robot itself? I(M;D) per feature, tested, FDR-controlled.
+
+    With a video (.mp4, .mkv, .avi, ...) or an MCAP / bag image topic as the second argument:
+    which image regions are the robot (docs/selfdetect.md, self/other segmentation from video)."""
     from thomas.selfdetect.detector import SelfDetector, make_test
     from thomas.selfdetect.recording import load_recording
     from thomas.selfdetect.variables import DelayBinning
@@ -337,6 +391,21 @@ def selfdetect(
     _check_delay_binning(bin_width, cap)
     _check_seed("--seed", seed)
     _check_output_file("--plot", plot, figure=True)
+    from thomas.io.video import VIDEO_SUFFIXES
+
+    if image_topic is not None or Path(tracks or "").suffix.lower() in VIDEO_SUFFIXES:
+        from thomas.selfdetect.segmentation import run_segmentation_command
+
+        _check_output_file("--mask", mask)
+        if test != "circular-shift" or law is not None or correction != "bh":
+            raise InputError("video input is tested by the region shift test with BH; --test, --law and "
+                             "--correction are for tracks", option="--test")
+        run_segmentation_command(commands, tracks, image_topic=image_topic, mask=mask, plot=plot,
+                                 as_json=as_json, alpha=alpha, bin_width=bin_width, cap=cap, patch=patch,
+                                 downscale=downscale, commands_topic=commands_topic, console=console)
+        return
+    if mask is not None:
+        raise InputError("--mask is for video input (a video file or --image-topic)", option="--mask")
     _check_recording_sources(commands, tracks)
     if law is not None and test != "schedule-redraw":
         raise InputError("--law is only used by --test schedule-redraw", option="--law")
@@ -579,6 +648,34 @@ def buttons(
         console.print(f"wrote {path}", highlight=False, markup=False)
 
 
+@app.command("panels")
+@reports_input_errors
+def panels(
+    out: str = typer.Option(..., "--out", help="Image file of the gallery (.png, .pdf, ...)."),
+    family: str = typer.Option("classic", "--family", help="Panel family: classic or realistic."),
+    seeds: str = typer.Option("0-11", "--seeds", help="Panel seeds: a range 0-11, a list 3,5,8, or both."),
+    columns: int = typer.Option(4, "--columns", help="Panels per row (1-8)."),
+) -> None:
+    """Render a gallery of a panel family's panels, as the robot's eye sees them."""
+    from thomas.sim.gallery import parse_seed_range
+    from thomas.sim.panel import available_panel_families
+
+    if family not in available_panel_families():
+        raise InputError(f"--family: unknown panel family {family!r}; valid: "
+                         f"{', '.join(available_panel_families())}")
+    seed_values = parse_seed_range(seeds, option="--seeds")
+    if not 1 <= columns <= 8:
+        raise InputError(f"--columns must be in 1 .. 8; got {columns}")
+    _check_output_file("--out", out, figure=True)
+    require_extra("sim", "thomas panels")
+    from thomas.io.atomic import save_figure
+    from thomas.sim.gallery import plot_panel_grid, render_panels
+
+    rendered = render_panels(seed_values, family)
+    figure = plot_panel_grid(rendered, title=f"{family} panels, seeds {seeds}", columns=columns)
+    console.print(f"wrote {save_figure(figure, out)}", highlight=False, markup=False)
+
+
 @app.command("buttons-figures")
 @reports_input_errors
 def buttons_figures(run_dir: str = typer.Argument(..., help="A folder written by `thomas buttons`.")) -> None:
@@ -624,9 +721,7 @@ def phase_detect(
 
     _check_number("--bic-margin", bic_margin)
     _check_number("--max-width", max_width, above=0.0, at_most=1.0)
-    if not 0 <= bootstrap <= MAX_BOOTSTRAP:
-        raise InputError(f"must be an integer in [0, {MAX_BOOTSTRAP}], got {bootstrap}",
-                         option="--bootstrap")
+    check("--bootstrap", bootstrap, Integer(0, MAX_BOOTSTRAP))
     _check_seed("--seed", seed)
     _check_output_file("--plot", plot, figure=True)
     options = {"n_bootstrap": bootstrap, "seed": seed}
@@ -746,8 +841,8 @@ def sweep_run(
     _check_output_folder("--out", out)
     from thomas.experiments.sweep import MAX_RUNS
 
-    if seeds is not None and not 1 <= seeds <= MAX_RUNS:
-        raise InputError(f"must be in [1, {MAX_RUNS}], got {seeds}", option="--seeds")
+    if seeds is not None:
+        check("--seeds", seeds, Integer(1, MAX_RUNS))
     if spec_file is not None and (experiment is not None or seeds is not None or seed_list
                                   or set_ or grid):
         raise InputError("--spec FILE holds the whole sweep; drop EXPERIMENT, --seeds, "
@@ -764,6 +859,8 @@ def sweep_run(
                 except ValueError:
                     raise InputError(f"expects comma-separated integers, got {seed_list!r}",
                                      option="--seed-list") from None
+                for value in seed_values:
+                    _check_seed("--seed-list", value)
             else:
                 seed_values = list(range(seeds if seeds is not None else 1))
             base = dict(_key_value(item, "--set") for item in set_)
@@ -848,21 +945,27 @@ def demo(
     pushes: int = typer.Option(150, "--pushes", help="Training pushes of the button run."),
     strategy: str = typer.Option("uncertainty_reduction", "--strategy", help="Exploration strategy."),
     seed: int = typer.Option(0, "--seed", help="Seeds every stage."),
+    panel_family: str = typer.Option("classic", "--panel-family",
+                                     help="Panel family of the button run: classic or realistic."),
 ) -> None:
     """Self-detection, button learning and phase analysis in one run; writes OUT/report.md."""
     from thomas.experiments.demo import DemoSettings, run_demo
     from thomas.exploration import available_strategies
 
-    _check_number("--babbling-s", babbling_s, above=0.0, at_most=MAX_SIMULATED_S)
-    if pushes < 1:
-        raise InputError(f"must be >= 1, got {pushes}", option="--pushes")
-    if strategy not in available_strategies():
-        raise InputError(f"unknown --strategy {strategy!r}; valid: {', '.join(available_strategies())}")
+    _check_number("--babbling-s", babbling_s, above=0.0, at_most=BUDGET.simulated_s)
+    check("--pushes", pushes, Integer(1, BUDGET.pushes))
+    check("--strategy", strategy, Choice(available_strategies()))
     _check_seed("--seed", seed)
+    from thomas.sim.panel import available_panel_families
+
+    if panel_family not in available_panel_families():
+        raise InputError(f"--panel-family: unknown panel family {panel_family!r}; valid: "
+                         f"{', '.join(available_panel_families())}")
     _check_output_folder("--out", out)
     require_extra("sim", "thomas demo")
     require_extra("io", "thomas demo (it records MCAP)")
-    settings = DemoSettings(babbling_s=babbling_s, pushes=pushes, strategy=strategy, seed=seed)
+    settings = DemoSettings(babbling_s=babbling_s, pushes=pushes, strategy=strategy, seed=seed,
+                            panel_family=panel_family)
     with _output_folder(out):
         report = run_demo(out, settings)
     console.print(Text.assemble("demo report: ", (str(report), "bold")))
