@@ -49,6 +49,8 @@ class DemoSettings:
         Exploration strategy of the button-learning run.
     seed : int
         Seeds every stage.
+    panel_family : str
+        Panel family of the button-learning run (``thomas.sim.panel.available_panel_families()``).
     """
 
     babbling_s: float = 60.0
@@ -56,6 +58,7 @@ class DemoSettings:
     pushes: int = 150
     strategy: str = "uncertainty_reduction"
     seed: int = 0
+    panel_family: str = "classic"
     timings_s: dict = field(default_factory=dict, compare=False)
 
 
@@ -95,11 +98,15 @@ def _selfdetect_stage(settings: DemoSettings, out: Path) -> dict:
 
 def _buttons_stage(settings: DemoSettings, out: Path, progress: Callable[[int, int], None] | None) -> dict:
     """Learn to press the default panel's buttons; evaluate on held-out pushes and novel panels."""
-    from thomas.buttons.figures import write_figures
-    from thomas.buttons import ButtonsConfig, run_buttons, save_result
+    from functools import partial
 
-    config = ButtonsConfig(strategy=settings.strategy, n_pushes=settings.pushes, seed=settings.seed)
-    result = run_buttons(config, progress=progress)
+    from thomas.buttons.figures import write_figures
+    from thomas.buttons import ButtonsConfig, make_doorbell_env, run_buttons, save_result
+
+    config = ButtonsConfig(strategy=settings.strategy, n_pushes=settings.pushes, seed=settings.seed,
+                           panel_family=settings.panel_family)
+    result = run_buttons(config, env_factory=partial(make_doorbell_env, panel_family=settings.panel_family),
+                         progress=progress)
     save_result(result, out)
     figures = write_figures(out)
     return {"result": result, "figures": figures}
