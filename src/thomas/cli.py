@@ -464,6 +464,8 @@ def babble(
     ),
     alpha: float = typer.Option(0.05, "--alpha", help="False discovery rate."),
     as_json: bool = typer.Option(False, "--json", help="Print JSON instead of a table."),
+    record_video: bool = typer.Option(False, "--record-video", help="Also write video.mp4 and truth.npz "
+                                      "(per-pixel share of frames showing our arm / the other arm)."),
 ) -> None:
     """Babble in the MuJoCo world, record it (MCAP + CSV), and report self-detection on it."""
     from pathlib import Path
@@ -484,9 +486,18 @@ def babble(
     _check_output_folder("--out", out)
     require_extra("sim", "thomas babble")
     require_extra("io", "thomas babble (it records MCAP)")
-    with _output_folder(out) as folder:
+    if record_video:
+        if tracking != "image":
+            raise InputError("--record-video films the rendered frames: needs --tracking image", option="--record-video")
+        require_extra("video", "thomas babble --record-video")
+    with _output_folder(out) as folder, contextlib.ExitStack() as stack:
+        hook = None
+        if record_video:
+            from thomas.experiments.babbling_video import VideoTruthRecorder
+
+            hook = stack.enter_context(VideoTruthRecorder(folder, fps))
         run = record_babbling(duration, fps, seed, tracking=tracking, babbling=babbling,
-                              mcap_path=folder / "babbling.mcap", progress=not as_json)
+                              mcap_path=folder / "babbling.mcap", progress=not as_json, frame_hook=hook)
         commands_path, tracks_path = run.write_csv(folder)
     test_instance = test
     if test == "schedule-redraw":
