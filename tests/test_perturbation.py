@@ -135,25 +135,25 @@ def test_cumulative_stream_decision_is_absorbing_after_the_move():
 
 
 def test_experiment_config_is_checked_before_any_work():
-    with pytest.raises(InputError, match="unknown config key"):
+    with pytest.raises(InputError, match="windw_s: unknown key of selfdetect_coupling_sweep"):
         coupling_sweep({"windw_s": 20.0}, 0)
-    with pytest.raises(InputError, match="memory must be one of"):
+    with pytest.raises(InputError, match="memory: must be one of window, cumulative"):
         move_perturbation({"memory": "forever"}, 0)
-    with pytest.raises(InputError, match="perturbation must be one of"):
+    with pytest.raises(InputError, match="perturbation: must be one of move, delay"):
         move_perturbation({"perturbation": "swap"}, 0)
     with pytest.raises(InputError, match="window_s < t0_s"):
         move_perturbation({"window_s": 90.0}, 0)
-    with pytest.raises(InputError, match="coupling must be in"):
+    with pytest.raises(InputError, match=r"coupling: must be a finite number in \[0, 1\], got 2.0"):
         move_perturbation({"coupling": 2.0}, 0)
 
 
 @pytest.mark.parametrize("experiment, option, value, message", [
-    ("selfdetect_coupling_sweep", "window_s", "inf", "window_s must be finite and > 0"),
-    ("selfdetect_coupling_sweep", "ramp_s", "0", "ramp_s must be > 0"),
-    ("selfdetect_coupling_sweep", "step_s", "abc", "step_s must be a number, got 'abc'"),
-    ("selfdetect_move", "coupling", "1.5", "coupling must be in [0, 1]"),
+    ("selfdetect_coupling_sweep", "window_s", "inf", "window_s: must be a finite number in (0, 86400], got 'inf'"),
+    ("selfdetect_coupling_sweep", "ramp_s", "0", "ramp_s: must be a finite number in (0, 86400], got 0"),
+    ("selfdetect_coupling_sweep", "step_s", "abc", "step_s: must be a finite number in (0, 86400], got 'abc'"),
+    ("selfdetect_move", "coupling", "1.5", "coupling: must be a finite number in [0, 1], got 20"),
     ("selfdetect_move", "t1_s", "300", "need 0 < t0_s < t1_s < duration_s"),
-    ("selfdetect_move", "memory", "forever", "memory must be one of"),
+    ("selfdetect_move", "memory", "forever", "memory: must be one of window, cumulative"),
 ])
 def test_bad_grid_values_are_exit_2_before_any_run(tmp_path, experiment, option, value, message):
     from typer.testing import CliRunner
@@ -164,7 +164,7 @@ def test_bad_grid_values_are_exit_2_before_any_run(tmp_path, experiment, option,
     result = CliRunner().invoke(app, ["sweep", "run", experiment, "--out", str(out), "--seeds", "2",
                                       "--grid", f"{option}=20,{value}"])
     assert result.exit_code == 2, result.output
-    assert message in result.output and "--grid/--set" in result.output
+    assert message in result.output and "--set/--grid" in result.output
     assert not out.exists()
 
 

@@ -1,5 +1,7 @@
 """The phase study's sweepable experiments (thomas.experiments.studies), on tiny settings."""
 
+import re
+
 import numpy as np
 import pytest
 
@@ -59,10 +61,10 @@ def test_buttons_curve_is_a_trailing_mean_of_the_pushes():
 
 
 @pytest.mark.parametrize("function, config, message", [
-    (selfdetect_evidence, {"durations": 5.0}, "unknown config key.*durations.*valid: .*duration_s"),
-    (buttons_curve, {"pushes": 10}, "unknown config key.*pushes.*valid: .*n_pushes"),
-    (buttons_curve, {"window": 0}, r"window must be an integer > 0; got 0"),
-    (buttons_curve, {"window": 200}, r"window must be in \[1, n_pushes\]; got 200"),
+    (selfdetect_evidence, {"durations": 5.0}, "durations: unknown key.*valid: .*duration_s"),
+    (buttons_curve, {"pushes": 10}, "pushes: unknown key.*valid: .*n_pushes"),
+    (buttons_curve, {"window": 0}, r"window: must be an integer in \[1, 1000000\], got 0"),
+    (buttons_curve, {"window": 200}, r"window: must be an integer in \[1, n_pushes = 150\], got 200"),
 ])
 def test_bad_config_raises(function, config, message):
     with pytest.raises(InputError, match=message):
@@ -91,14 +93,14 @@ def test_buttons_curve_carries_every_checkpoint_measure_of_the_same_run():
 
 
 @pytest.mark.parametrize("experiment, config, message", [
-    ("buttons_curve", {"strategy": "nope"}, "unknown exploration strategy 'nope'"),
-    ("buttons_curve", {"n_pushes": "ten"}, "n_pushes must be a number; got 'ten'"),
-    ("buttons_curve", {"checkpoint_every": -5}, "checkpoint_every must be an integer >= 0"),
-    ("buttons_curve", {"eval_pushes": 2.5}, "eval_pushes must be an integer >= 0"),
-    ("buttons_curve", {"novel_panel_seeds": 1001}, "novel_panel_seeds must be a list of integers"),
+    ("buttons_curve", {"strategy": "nope"}, "strategy: must be one of"),
+    ("buttons_curve", {"n_pushes": "ten"}, "n_pushes: must be an integer in [1, 1000000], got 'ten'"),
+    ("buttons_curve", {"checkpoint_every": -5}, "checkpoint_every: must be an integer in [0, "),
+    ("buttons_curve", {"eval_pushes": 2.5}, "eval_pushes: must be an integer in [0, 10000], got 2.5"),
+    ("buttons_curve", {"novel_panel_seeds": 1001}, "novel_panel_seeds: must be a list of distinct"),
     ("buttons_curve", {"smoothing": -1.0}, "smoothing"),
-    ("selfdetect_evidence", {"fps": 0}, "fps must be a finite number > 0"),
-    ("selfdetect_evidence", {"n_points": 1.5}, "n_points must be an integer > 0"),
+    ("selfdetect_evidence", {"fps": 0}, "fps: must be a finite number in (0, 1000], got 0"),
+    ("selfdetect_evidence", {"n_points": 1.5}, "n_points: must be an integer in [1, 100000], got 1.5"),
 ])
 def test_bad_sweep_configs_are_exit_2_before_any_run(tmp_path, experiment, config, message):
     """Every config of a --grid is checked before work: nothing is run or written."""
@@ -113,9 +115,9 @@ def test_bad_sweep_configs_are_exit_2_before_any_run(tmp_path, experiment, confi
     result = CliRunner().invoke(app, ["sweep", "run", experiment, "--out", str(out), "--seeds", "1",
                                       "--set", good, "--set", f"{key}={bad}"])
     assert result.exit_code == 2, result.output
-    assert message in result.output and "--grid/--set" in result.output
+    assert message in result.output and "--set/--grid" in result.output
     assert not out.exists()
-    with pytest.raises(InputError, match=message.replace("(", r"\(")):
+    with pytest.raises(InputError, match=re.escape(message)):
         sweep.check_configs(experiment, [config])
 
 

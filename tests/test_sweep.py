@@ -39,6 +39,11 @@ def crash_once(config: dict, seed: int) -> pd.DataFrame:
                             if k not in ("marker_dir", "crash_seeds")}, seed)
 
 
+def labelled_curve(config: dict, seed: int) -> pd.DataFrame:
+    """synthetic_curve with a free-form ``label`` key (text or number) left out of its config."""
+    return synthetic_curve({k: v for k, v in config.items() if k != "label"}, seed)
+
+
 def always_fails(config: dict, seed: int) -> pd.DataFrame:
     raise RuntimeError(f"broken experiment for seed {seed}")
 
@@ -333,10 +338,10 @@ def test_damaged_record_is_run_again_and_collect_reports_it(tmp_path, damage):
     (["--max-attempts", "0"], "--max-attempts"),
     (["--seeds", "0"], "--seeds"),
     (["--seed-list", "1,x"], "comma-separated integers"),
-    (["--seed-list", "-1"], "non-negative"),
+    (["--seed-list", "-1"], "must be a seed (an integer in [0, 9223372036854775807]), got -1"),
     (["--seed-list", "1,1"], "distinct"),
     (["--address", "x:1"], "--engine ray"),
-    (["--seeds", "1000000000"], "--seeds: must be in [1, 1000000]"),
+    (["--seeds", "1000000000"], "--seeds: must be an integer in [1, 1000000], got 1000000000"),
     ([f"--grid=k{i}=" + ",".join(map(str, range(10))) for i in range(7)], "at most 1000000"),
 ])
 def test_bad_sweep_options_leave_nothing_behind(tmp_path, options, words):
@@ -357,7 +362,7 @@ def test_bad_sweep_options_leave_nothing_behind(tmp_path, options, words):
     ("{", "line 1"),
     ("[1, 2]", "JSON object"),
     ('{"experiment": "synthetic_curve", "seeds": "abc"}', "list of integers"),
-    ('{"experiment": "synthetic_curve", "seeds": [1.5]}', "non-negative integers"),
+    ('{"experiment": "synthetic_curve", "seeds": [1.5]}', "must be a seed (an integer in [0, 9223372036854775807]), got 1.5"),
     ('{"experiment": "synthetic_curve", "configs": [1]}', "must be an object"),
     ('{"experiment": "synthetic_curve", "grid": {"noise": "ar1"}}', "non-empty list"),
     ('{"experiment": "synthetic_curve", "sedes": [0]}', "unknown key"),
@@ -428,16 +433,18 @@ def test_sigkilled_ray_sweep_leaves_no_ray_processes_behind():
 
 
 def test_configs_mixing_text_and_numbers_in_one_key_collect_to_text(tmp_path):
-    # delay_s is read with float(), so 0 and "0.0" both run; the column must still be one type
-    spec = SweepSpec("synthetic_curve", [{"delay_s": 0, "n_steps": 20}, {"delay_s": "0.0", "n_steps": 20}], [0])
+    # an experiment free to take 0 and "0.0" in one key; the column must still be one type
+    spec = SweepSpec(f"{__name__}:labelled_curve",
+                     [{"label": 0, "n_steps": 20}, {"label": "0.0", "n_steps": 20}], [0])
     run_sweep(spec, tmp_path / "sw", workers=1)
     table = collect_results(tmp_path / "sw")
-    assert sorted(set(table["config.delay_s"])) == ["0", "0.0"]
+    assert sorted(set(table["config.label"])) == ["0", "0.0"]
     table.to_parquet(tmp_path / "again.parquet")  # what `sweep run` writes as results.parquet
 
 
 def test_a_config_the_experiment_cannot_run_is_refused_before_any_work(tmp_path):
     spec = SweepSpec("synthetic_curve", [{"kind": "logistic_jump"}, {"kind": "nonsense"}], [0, 1])
-    with pytest.raises(InputError, match=r"config \{'kind': 'nonsense'\}: unknown curve kind 'nonsense'"):
+    with pytest.raises(InputError, match=r"--set/--grid kind: must be one of .*logistic_jump.*, got 'nonsense' "
+                                          r"\(config \{\"kind\": \"nonsense\"\}\)"):
         run_sweep(spec, tmp_path / "sw", workers=1)
     assert not (tmp_path / "sw").exists()

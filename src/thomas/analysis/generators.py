@@ -10,15 +10,24 @@ stationary AR(1) with marginal standard deviation ``sd``) and ``"binomial"`` (su
 
 Every function takes ``seed`` (an int, ``None`` or a ``numpy.random.Generator``) and never touches
 global random state.
+
+Every parameter is declared once (:data:`CURVE_PARAMETERS`, :data:`NOISE_PARAMETERS`, in the
+constraints of :mod:`thomas.params`) and checked by :func:`check_curve` before anything is drawn:
+unknown keys are refused, and so is every value whose ground truth would lie about the curve
+(an onset outside the run, a run too short to hold a jump, equal levels, binomial levels outside
+[0, 1], a noise model that diverges or yields NaN).
 """
 
 from __future__ import annotations
 
+import functools
 from dataclasses import asdict, dataclass
 
 import numpy as np
 import pandas as pd
 from scipy.special import expit
+
+from thomas.params import BUDGET, Choice, Integer, Optional, Real, check, refuse, validate
 
 __all__ = [
     "CurveTruth",
@@ -31,6 +40,9 @@ __all__ = [
     "cusp_fold",
     "stochastic_fold",
     "CURVE_GENERATORS",
+    "CURVE_PARAMETERS",
+    "NOISE_PARAMETERS",
+    "check_curve",
     "curve_collection",
 ]
 
@@ -78,11 +90,11 @@ def _rng(seed) -> np.random.Generator:
     return seed if isinstance(seed, np.random.Generator) else np.random.default_rng(seed)
 
 
-def _gaussian(clean, rng, *, sd=DEFAULT_NOISE_SD, **_):
+def _gaussian(clean, rng, *, sd=DEFAULT_NOISE_SD):
     return clean + rng.normal(0.0, sd, clean.shape)
 
 
-def _ar1(clean, rng, *, sd=DEFAULT_NOISE_SD, phi=DEFAULT_AR1_PHI, **_):
+def _ar1(clean, rng, *, sd=DEFAULT_NOISE_SD, phi=DEFAULT_AR1_PHI):
     innovations = rng.normal(0.0, sd * np.sqrt(1.0 - phi**2), clean.shape)
     noise = np.empty_like(clean)
     noise[0] = rng.normal(0.0, sd)
@@ -91,12 +103,20 @@ def _ar1(clean, rng, *, sd=DEFAULT_NOISE_SD, phi=DEFAULT_AR1_PHI, **_):
     return clean + noise
 
 
-def _binomial(clean, rng, *, trials=DEFAULT_TRIALS, **_):
+def _binomial(clean, rng, *, trials=DEFAULT_TRIALS):
     return rng.binomial(trials, np.clip(clean, 0.0, 1.0)) / trials
 
 
 NOISE_MODELS = {"gaussian": _gaussian, "ar1": _ar1, "binomial": _binomial, "none": None}
 """Noise models by name: ``fn(clean, rng, **options) -> noisy``; ``"none"`` adds nothing."""
+NOISE_PARAMETERS = {
+    "gaussian": {"sd": Real(0.0, None)},
+    "ar1": {"sd": Real(0.0, None), "phi": Real(-1.0, 1.0, closed="neither")},
+    "binomial": {"trials": Integer(1, BUDGET.trials)},
+    "none": {},
+}
+"""Options of each noise model: the standard deviation ``sd`` (same unit as the curve), the AR(1)
+coefficient ``phi`` (stationary: ``|phi| < 1``) and the ``trials`` per step."""
 
 
 def add_noise(clean: np.ndarray, noise: str, rng: np.random.Generator, **options) -> np.ndarray:
@@ -113,21 +133,126 @@ def add_noise(clean: np.ndarray, noise: str, rng: np.random.Generator, **options
 
     Raises
     ------
-    ValueError
-        For an unknown noise name (the message lists the valid ones).
+    InputError
+        For an unknown noise name or option, or an option outside :data:`NOISE_PARAMETERS`.
     """
-    if noise not in NOISE_MODELS:
-        raise ValueError(f"unknown noise {noise!r}; valid: {', '.join(sorted(NOISE_MODELS))}")
+    noise = check("noise", noise, Choice(NOISE_MODELS))
+    options = validate(options, NOISE_PARAMETERS[noise], where=f"noise {noise!r}",
+                       complete=False)
     model = NOISE_MODELS[noise]
     return np.asarray(clean, dtype=float).copy() if model is None else model(clean, rng, **options)
 
 
 def _levels(low, high, direction):
-    if direction not in ("rise", "fall"):
-        raise ValueError(f"direction must be 'rise' or 'fall', got {direction!r}")
     return (low, high) if direction == "rise" else (high, low)
 
 
+DIRECTIONS = ("rise", "fall")
+MAX_SPLITTING = 2.0
+"""Largest splitting factor ``beta`` of the folds (the stochastic fold's Euler step stays stable)."""
+MAX_RELAXATION = 0.3
+"""Largest Euler step of the stochastic fold's gradient dynamics."""
+MAX_DYNAMIC_SD = 0.2
+"""Largest state noise of the stochastic fold (beyond it the state leaves the stable sheets)."""
+MIN_FOLD_STEPS = 10
+"""Shortest stochastic fold (its onset is read off a 5-step moving average)."""
+_POSITIVE = Real(0.0, None, closed="neither")
+_FOLD_FRACTION = Optional(Real(0.0, 1.0, closed="neither"))
+_LEVELS = {"low": Real(), "high": Real(), "direction": Choice(DIRECTIONS),
+           "noise": Choice(NOISE_MODELS)}
+CURVE_PARAMETERS = {
+    "logistic_jump": {"onset": Optional(Real()), "width": _POSITIVE, **_LEVELS},
+    "exponential": {"tau": Optional(_POSITIVE), **_LEVELS},
+    "power": {"exponent": Optional(_POSITIVE), "offset": _POSITIVE, **_LEVELS},
+    "linear": dict(_LEVELS),
+    "cusp_fold": {"splitting": Real(0.0, MAX_SPLITTING, closed="right"),
+                  "fold_fraction": _FOLD_FRACTION, **_LEVELS},
+    "stochastic_fold": {"splitting": Real(0.0, MAX_SPLITTING, closed="right"),
+                        "fold_fraction": _FOLD_FRACTION,
+                        "dynamic_sd": Real(0.0, MAX_DYNAMIC_SD),
+                        "relaxation": Real(0.0, MAX_RELAXATION, closed="right"), **_LEVELS},
+}
+"""Options of each generator (besides ``n_steps`` and ``seed``); the noise model's own options
+(:data:`NOISE_PARAMETERS`) are accepted beside them. Bounds that depend on ``n_steps`` (an onset
+inside the run, a jump narrower than it) are checked by :func:`check_curve`."""
+_MIN_STEPS = {"stochastic_fold": MIN_FOLD_STEPS}
+
+
+def check_curve(kind: str, n_steps=300, **options) -> dict:
+    """Validate a generator's options completely, before anything is drawn.
+
+    Parameters
+    ----------
+    kind : str
+        A key of :data:`CURVE_GENERATORS`.
+    n_steps : int
+        Curve length, at least 2 (:data:`MIN_FOLD_STEPS` for the stochastic fold), at most
+        ``thomas.params.BUDGET.steps``.
+    **options
+        The generator's options (:data:`CURVE_PARAMETERS`) and its noise model's
+        (:data:`NOISE_PARAMETERS`).
+
+    Returns
+    -------
+    dict
+        ``n_steps`` and the options given, converted (integral floats to ``int``).
+
+    Raises
+    ------
+    InputError
+        Naming the first unknown or bad option.
+    """
+    kind = check("kind", kind, Choice(CURVE_GENERATORS))
+    n_steps = check("n_steps", n_steps, Integer(_MIN_STEPS.get(kind, 2), BUDGET.steps))
+    declared = CURVE_PARAMETERS[kind]
+    defaults = _defaults(kind)
+    noise = check("noise", options.get("noise", defaults["noise"]), Choice(NOISE_MODELS))
+    accepted = {**declared, **NOISE_PARAMETERS[noise]}
+    checked = validate(options, accepted, defaults, where=kind)
+    given = {key: checked[key] for key in options}
+    if given.get("onset") is not None:  # the truth's onset must be a step of the run
+        check("onset", options["onset"], Real(0.0, n_steps - 1.0))
+    if "width" in given:  # a jump narrower than the run
+        check("width", options["width"], Real(0.0, n_steps - 1.0, closed="right"))
+    low, high = checked["low"], checked["high"]
+    if low == high:
+        raise refuse("high", f"different from low ({low:g}): a curve without a change", high)
+    if noise == "binomial":
+        for name, level in (("low", low), ("high", high)):
+            check(name, level, Real(0.0, 1.0))
+    return {"n_steps": n_steps, **given}
+
+
+
+def _defaults(kind: str) -> dict:
+    """The generator's keyword defaults (and those of every noise model)."""
+    import inspect
+
+    function = inspect.unwrap(CURVE_GENERATORS[kind])
+    found = {name: p.default for name, p in inspect.signature(function).parameters.items()
+             if p.default is not inspect.Parameter.empty}
+    for model in NOISE_MODELS.values():
+        if model is not None:
+            found.update({name: p.default for name, p in inspect.signature(model).parameters.items()
+                          if p.default is not inspect.Parameter.empty})
+    return found
+
+
+def _declared(kind: str):
+    """Check the generator's options with :func:`check_curve` before it runs."""
+
+    def decorate(function):
+        @functools.wraps(function)
+        def generate(n_steps=300, *, seed=None, **options):
+            checked = check_curve(kind, n_steps, **options)
+            return function(checked.pop("n_steps"), seed=seed, **checked)
+
+        return generate
+
+    return decorate
+
+
+@_declared("logistic_jump")
 def logistic_jump(
     n_steps: int = 300,
     *,
@@ -174,6 +299,7 @@ def logistic_jump(
     return add_noise(clean, noise, rng, **noise_options), truth
 
 
+@_declared("exponential")
 def exponential_learning(
     n_steps: int = 300,
     *,
@@ -199,6 +325,7 @@ def exponential_learning(
     return add_noise(clean, noise, rng, **noise_options), truth
 
 
+@_declared("power")
 def power_learning(
     n_steps: int = 300,
     *,
@@ -225,6 +352,7 @@ def power_learning(
     return add_noise(clean, noise, rng, **noise_options), truth
 
 
+@_declared("linear")
 def linear_learning(
     n_steps: int = 300,
     *,
@@ -243,6 +371,7 @@ def linear_learning(
     return add_noise(clean, noise, rng, **noise_options), truth
 
 
+@_declared("cusp_fold")
 def cusp_fold(
     n_steps: int = 300,
     *,
@@ -271,8 +400,6 @@ def cusp_fold(
         Where in the run the fold is crossed (drawn from [0.25, 0.75] when omitted).
     """
     rng = _rng(seed)
-    if splitting <= 0:
-        raise ValueError(f"splitting must be > 0 for a fold, got {splitting}")
     if fold_fraction is None:
         fold_fraction = float(rng.uniform(0.25, 0.75))
     fold = 2.0 * (splitting / 3.0) ** 1.5
@@ -296,6 +423,7 @@ def cusp_fold(
     return add_noise(clean, noise, rng, **noise_options), truth
 
 
+@_declared("stochastic_fold")
 def stochastic_fold(
     n_steps: int = 300,
     *,
@@ -385,8 +513,7 @@ def curve_collection(
     truths : DataFrame
         One row per run: ``run`` and the :class:`CurveTruth` fields.
     """
-    if kind not in CURVE_GENERATORS:
-        raise ValueError(f"unknown curve kind {kind!r}; valid: {', '.join(sorted(CURVE_GENERATORS))}")
+    check_curve(kind, n_steps, **options)
     generator = CURVE_GENERATORS[kind]
     children = np.random.SeedSequence(seed if not isinstance(seed, np.random.Generator)
                                       else seed.integers(2**63)).spawn(n_runs)

@@ -48,7 +48,8 @@ import numpy as np
 import pandas as pd
 
 from thomas.errors import InputError
-from thomas.experiments.sweep import config_options, register_experiment
+from thomas.experiments.sweep import register_experiment
+from thomas.params import BUDGET, Choice, Real, refuse, validate
 
 __all__ = [
     "PROBE",
@@ -415,42 +416,39 @@ def memory_evidence(recording: ProbeRecording, times_s: np.ndarray, window_s: fl
                              detector_options=detector_options)
 
 
-def _real(options: dict, key: str) -> float:
-    """``options[key]`` as a float (NaN refused), else an InputError naming the key."""
-    value = options[key]
-    try:
-        number = float(value)
-    except (TypeError, ValueError):
-        raise InputError(f"{key} must be a number, got {value!r}", option=key) from None
-    if np.isnan(number):
-        raise InputError(f"{key} must be a number, got {value!r}", option=key)
-    return number
+_SECONDS = Real(0.0, BUDGET.simulated_s, closed="right")
+SWEEP_PARAMETERS = {"memory": Choice(MEMORIES), "window_s": _SECONDS, "ramp_s": _SECONDS,
+                    "step_s": _SECONDS}
+"""Declaration of the ``selfdetect_coupling_sweep`` config (:data:`SWEEP_DEFAULTS`)."""
+MOVE_PARAMETERS = {"coupling": Real(0.0, 1.0), "perturbation": Choice(PERTURBATIONS),
+                   "memory": Choice(MEMORIES), "window_s": _SECONDS, "t0_s": _SECONDS,
+                   "t1_s": _SECONDS, "duration_s": _SECONDS, "step_s": _SECONDS}
+"""Declaration of the ``selfdetect_move`` config (:data:`MOVE_DEFAULTS`)."""
+
+
+def _check_responses(span_s: float, step_s: float) -> None:
+    """At most ``BUDGET.evaluations`` responses (each a detector fit) over ``span_s`` seconds."""
+    if span_s / step_s > BUDGET.evaluations:
+        raise refuse("step_s", f">= {span_s / BUDGET.evaluations:g} s (at most "
+                     f"{BUDGET.evaluations} responses over {span_s:g} s)", step_s)
 
 
 def _window(options: dict) -> float:
     """The memory in seconds: ``window_s``, or ``inf`` for the cumulative detector."""
-    memory = options["memory"]
-    if memory not in MEMORIES:
-        raise InputError(f"memory must be one of {', '.join(MEMORIES)}, got {memory!r}",
-                         option="memory")
-    if memory == "cumulative":
-        return math.inf
-    window_s = _real(options, "window_s")
-    if not (window_s > 0 and np.isfinite(window_s)):
-        raise InputError(f"window_s must be finite and > 0, got {window_s}", option="window_s")
-    return window_s
+    return math.inf if options["memory"] == "cumulative" else options["window_s"]
 
 
 def _sweep_settings(config: dict) -> tuple[float, float, float]:
     """``(window_s, ramp_s, step_s)`` of a ``selfdetect_coupling_sweep`` config."""
-    options = config_options(config, SWEEP_DEFAULTS, "selfdetect_coupling_sweep")
-    window_s = _window(options)
-    ramp_s = _real(options, "ramp_s")
-    step_s = _real(options, "step_s")
-    if not ramp_s > 0:
-        raise InputError(f"ramp_s must be > 0, got {ramp_s}", option="ramp_s")
-    if not step_s > 0:
-        raise InputError(f"step_s must be > 0, got {step_s}", option="step_s")
+    options = validate(config, SWEEP_PARAMETERS, SWEEP_DEFAULTS,
+                       where="selfdetect_coupling_sweep")
+    window_s, ramp_s, step_s = _window(options), options["ramp_s"], options["step_s"]
+    lead = CUMULATIVE_LEAD_S if math.isinf(window_s) else window_s
+    if 2 * lead + 2 * ramp_s > BUDGET.simulated_s:
+        raise refuse("ramp_s", f"<= {(BUDGET.simulated_s - 2 * lead) / 2:g} s (the recording, "
+                     f"2 lead-ins of {lead:g} s and 2 ramps, lasts at most "
+                     f"{BUDGET.simulated_s:g} s)", ramp_s)
+    _check_responses(lead + 2 * ramp_s, step_s)
     return window_s, ramp_s, step_s
 
 
@@ -497,23 +495,15 @@ def coupling_sweep(config: dict, seed: int) -> pd.DataFrame:
 def _move_settings(config: dict) -> dict:
     """The parsed ``selfdetect_move`` config: ``coupling``, ``perturbation``, ``window_s`` (inf
     for the cumulative detector), ``t0_s``, ``t1_s``, ``duration_s``, ``step_s``."""
-    options = config_options(config, MOVE_DEFAULTS, "selfdetect_move")
-    kind = options["perturbation"]
-    if kind not in PERTURBATIONS:
-        raise InputError(f"perturbation must be one of {', '.join(PERTURBATIONS)}, got {kind!r}",
-                         option="perturbation")
-    settings = {"perturbation": str(kind), "window_s": _window(options)}
-    for key in ("coupling", "t0_s", "t1_s", "duration_s", "step_s"):
-        settings[key] = _real(options, key)
-    q0, window_s = settings["coupling"], settings["window_s"]
+    options = validate(config, MOVE_PARAMETERS, MOVE_DEFAULTS, where="selfdetect_move")
+    settings = {key: options[key] for key in ("coupling", "perturbation", "t0_s", "t1_s",
+                                              "duration_s", "step_s")}
+    settings["window_s"] = window_s = _window(options)
     t0, t1, duration = settings["t0_s"], settings["t1_s"], settings["duration_s"]
-    if not 0.0 <= q0 <= 1.0:
-        raise InputError(f"coupling must be in [0, 1], got {q0}", option="coupling")
     if not (0 < t0 < t1 < duration and (math.isinf(window_s) or window_s < t0)):
         raise InputError(f"need 0 < t0_s < t1_s < duration_s and window_s < t0_s (or inf), got "
                          f"{window_s}, {t0}, {t1}, {duration}", option="t0_s")
-    if not settings["step_s"] > 0:
-        raise InputError(f"step_s must be > 0, got {settings['step_s']}", option="step_s")
+    _check_responses(duration - min(window_s, t0 / 2), settings["step_s"])
     return settings
 
 

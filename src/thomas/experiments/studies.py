@@ -22,9 +22,9 @@ from __future__ import annotations
 import numpy as np
 import pandas as pd
 
-from thomas.errors import InputError
-
-from thomas.experiments.sweep import config_options, register_experiment
+from thomas.experiments.sweep import register_experiment
+from thomas.params import (BUDGET, Choice, Integer, ListOf, Optional, Real, Seed, refuse,
+                           validate)
 
 __all__ = [
     "FEATURE_CLASSES",
@@ -47,6 +47,9 @@ training); with ``k > 0`` the run is evaluated every ``k`` pushes (``eval_pushes
 each) and :data:`BUTTONS_CHECKPOINT_METRICS` fill those rows."""
 BUTTONS_CONFIG_FIELDS = {"n_candidates", "smoothing", "push_depth", "landing", "exploit_criterion",
                          "switch_threshold_bits", "switch_patience", "n_refined_candidates"}
+"""``ButtonsConfig`` fields a ``buttons_curve`` config may set (declared in ``_buttons_parameters``)."""
+MAX_NOVEL_PANELS = 100
+"""Most novel panels of one ``buttons_curve`` run (each is a detection AUC per checkpoint)."""
 BUTTONS_CHECKPOINT_METRICS = ("success_rate", "landing_in_chosen_rate", "auc_mean", "auc_board_mean",
                               "auc_in_buttons_mean", "eval_forward_error_px", "exploring", "switch_push")
 """Columns of ``ButtonsResult.evaluation`` carried into the curve at checkpoint rows (NaN between
@@ -62,28 +65,22 @@ BUTTONS_STATE_METRICS = ("h_m_given_v_image_bits", "h_m_given_v_reachable_bits")
 """Per-push columns taken as they are (states of the learner after the push, not outcomes)."""
 
 
-def _number(options: dict, key: str, experiment: str, *, integer: bool = False, low: float = 0.0,
-            low_open: bool = True) -> float:
-    """``options[key]`` as a finite number above ``low`` (an integer if asked), else InputError."""
-    value = options[key]
-    try:
-        number = float(value)
-    except (TypeError, ValueError):
-        raise InputError(f"{experiment}: {key} must be a number; got {value!r}", option=key) from None
-    bad = not np.isfinite(number) or (number <= low if low_open else number < low)
-    if bad or (integer and number != int(number)):
-        kind = "an integer" if integer else "a finite number"
-        relation = ">" if low_open else ">="
-        raise InputError(f"{experiment}: {key} must be {kind} {relation} {low:g}; got {value!r}",
-                         option=key)
-    return int(number) if integer else number
+def _selfdetect_parameters() -> dict:
+    from thomas.experiments.babbling import TRACKING_MODES
+
+    return {"duration_s": Real(0.0, BUDGET.simulated_s, closed="right"),
+            "fps": Real(0.0, BUDGET.fps, closed="right"),
+            "tracking": Choice(TRACKING_MODES),
+            "n_points": Integer(1, BUDGET.evaluations)}
 
 
 def _selfdetect_settings(config: dict) -> dict:
-    options = config_options(config, SELFDETECT_DEFAULTS, "selfdetect_evidence")
-    for key in ("duration_s", "fps"):
-        options[key] = _number(options, key, "selfdetect_evidence")
-    options["n_points"] = _number(options, "n_points", "selfdetect_evidence", integer=True)
+    options = validate(config, _selfdetect_parameters(), SELFDETECT_DEFAULTS,
+                       where="selfdetect_evidence")
+    frames = options["duration_s"] * options["fps"]
+    if frames > BUDGET.frames:
+        raise refuse("duration_s", f"at most {BUDGET.frames} frames with fps = {options['fps']:g} "
+                     f"({BUDGET.frames / options['fps']:g} s)", options["duration_s"])
     return options
 
 
@@ -142,25 +139,46 @@ def selfdetect_evidence(config: dict, seed: int) -> pd.DataFrame:
     return table
 
 
+def _buttons_parameters() -> dict:
+    """The declaration of ``buttons_curve``'s config (its keys and the ``ButtonsConfig`` fields
+    it passes on)."""
+    from thomas.exploration import EXPLOITATION_CRITERIA, LANDING_MODES, available_strategies
+
+    return {
+        "strategy": Choice(available_strategies()),
+        "n_pushes": Integer(1, BUDGET.pushes),
+        "window": Integer(1, BUDGET.pushes),
+        "panel_seed": Seed(),
+        "novel_panel_seeds": ListOf(Seed(), max_length=MAX_NOVEL_PANELS, distinct=True),
+        "checkpoint_every": Integer(0, BUDGET.pushes),
+        "eval_pushes": Integer(0, BUDGET.eval_pushes),
+        "n_candidates": Integer(1, BUDGET.candidates),
+        "smoothing": Real(0.0, None),
+        "push_depth": Optional(Real(-1.0, 1.0)),
+        "landing": Choice(LANDING_MODES),
+        "exploit_criterion": Choice(EXPLOITATION_CRITERIA),
+        "switch_threshold_bits": Real(0.0, None),
+        "switch_patience": Integer(1, BUDGET.pushes),
+        "n_refined_candidates": Optional(Integer(0, BUDGET.candidates)),
+    }
+
+
 def _buttons_settings(config: dict, seed: int):
     """``(ButtonsConfig, window, checkpoint_every)`` of a ``buttons_curve`` config."""
+    from dataclasses import fields
+
     from thomas.buttons.config import ButtonsConfig
 
-    options = config_options(config, BUTTONS_DEFAULTS, "buttons_curve", BUTTONS_CONFIG_FIELDS)
-    n_pushes = _number(options, "n_pushes", "buttons_curve", integer=True)
-    window = _number(options, "window", "buttons_curve", integer=True)
-    every = _number(options, "checkpoint_every", "buttons_curve", integer=True, low_open=False)
-    eval_pushes = _number(options, "eval_pushes", "buttons_curve", integer=True, low_open=False)
-    for key in ("window", "checkpoint_every", "eval_pushes"):
-        options.pop(key)
+    declared = _buttons_parameters()
+    passed_on = {f.name: f.default for f in fields(ButtonsConfig) if f.name in declared}
+    options = validate(config, declared, {**passed_on, **BUTTONS_DEFAULTS}, where="buttons_curve")
+    n_pushes = options["n_pushes"]
+    window, every = options.pop("window"), options.pop("checkpoint_every")
+    eval_pushes = options.pop("eval_pushes")
     if window > n_pushes:
-        raise InputError(f"buttons_curve: window must be in [1, n_pushes]; got {window}", option="window")
-    seeds = options["novel_panel_seeds"]
-    if isinstance(seeds, (str, bytes)) or not hasattr(seeds, "__iter__"):
-        raise InputError(f"buttons_curve: novel_panel_seeds must be a list of integers; got {seeds!r}",
-                         option="novel_panel_seeds")
-    options["novel_panel_seeds"] = tuple(int(s) for s in seeds)
-    options["n_pushes"] = n_pushes
+        raise refuse("window", f"an integer in [1, n_pushes = {n_pushes}]", window)
+    if every > n_pushes:
+        raise refuse("checkpoint_every", f"0 or an integer in [1, n_pushes = {n_pushes}]", every)
     checkpoints = tuple(range(every, n_pushes + 1, every)) if every else ()
     settings = ButtonsConfig(**options, seed=int(seed), checkpoints=checkpoints,
                              n_eval_pushes=eval_pushes if every else 0)

@@ -38,13 +38,14 @@ or on an existing cluster with ``address=``. Ray is imported only by that engine
 
 from __future__ import annotations
 
+import contextlib
 import importlib
 import itertools
 import json
-import numbers
 import os
 import secrets
 import shutil
+import signal
 import threading
 import time
 import traceback
@@ -72,11 +73,11 @@ from thomas.experiments.records import (
 )
 from thomas.io.atomic import write_json_atomic, write_parquet_atomic
 from thomas.io.lock import FolderLock
+from thomas.params import Real, Seed, check
 
 __all__ = [
     "ExperimentFn",
     "register_experiment",
-    "config_options",
     "get_experiment",
     "available_experiments",
     "SweepSpec",
@@ -161,41 +162,14 @@ def _import_self_registering() -> None:
             continue
 
 
-def config_options(config: dict, defaults: dict, experiment: str, allowed: Iterable[str] = ()) -> dict:
-    """An experiment's config over its defaults, refusing keys it does not know.
-
-    Parameters
-    ----------
-    config : dict
-        The sweep's config of one run.
-    defaults : dict
-        The experiment's keys and their default values.
-    experiment : str
-        Name used in the error message.
-    allowed : iterable of str
-        Further keys accepted without a default.
-
-    Raises
-    ------
-    InputError
-        Naming the first unknown key (option) and listing the valid ones.
-    """
-    allowed = set(allowed)
-    unknown = sorted(set(config) - set(defaults) - allowed)
-    if unknown:
-        valid = ", ".join(sorted(set(defaults) | allowed))
-        raise InputError(f"{experiment}: unknown config key(s) {', '.join(unknown)}; valid: {valid}",
-                         option=unknown[0])
-    return {**defaults, **config}
-
-
 def check_configs(experiment: str, configs: Sequence[dict]) -> None:
     """Run the experiment's registered config check (if any) on every config.
 
     Raises
     ------
     InputError
-        Naming the first config the experiment cannot run (option ``--grid/--set``).
+        Naming the first config the experiment cannot run and its key (option
+        ``--set/--grid KEY``).
     """
     check = _CHECKS.get(experiment)
     if check is None:
@@ -204,8 +178,11 @@ def check_configs(experiment: str, configs: Sequence[dict]) -> None:
         try:
             check(dict(config))
         except (ValueError, TypeError) as error:
-            message = error.message if isinstance(error, InputError) else str(error)
-            raise InputError(f"config {config}: {message}", option="--grid/--set") from None
+            known = isinstance(error, InputError)
+            message = error.message if known else str(error)
+            key = f" {error.option}" if known and error.option else ""
+            shown = json.dumps(config, sort_keys=True, default=repr)
+            raise InputError(f"{message} (config {shown})", option=f"--set/--grid{key}") from None
 
 
 def get_experiment(name: str) -> ExperimentFn:
@@ -251,18 +228,41 @@ def _experiment_name(experiment: str | ExperimentFn) -> str:
 # -- the built-in synthetic experiment -----------------------------------------------------------
 
 
+SYNTHETIC_DEFAULTS = {"kind": "logistic_jump", "n_steps": 300, "delay_s": 0.0}
+"""Config of ``synthetic_curve`` besides the generator's own options."""
+MAX_DELAY_S = 3600.0
+"""Longest emulated run of ``synthetic_curve`` (``delay_s``), seconds."""
+
+
+def _synthetic_settings(config: dict) -> tuple[str, int, float, dict]:
+    """``(kind, n_steps, delay_s, generator options)`` of a ``synthetic_curve`` config, checked
+    completely (:func:`thomas.analysis.generators.check_curve`) without drawing anything."""
+    from thomas.analysis.generators import check_curve
+
+    if not isinstance(config, dict):
+        raise InputError(f"must be an object, got {config!r}", option="config")
+    options = dict(config)
+    kind = options.pop("kind", SYNTHETIC_DEFAULTS["kind"])
+    delay_s = check("delay_s", options.pop("delay_s", SYNTHETIC_DEFAULTS["delay_s"]),
+                    Real(0.0, MAX_DELAY_S))
+    checked = check_curve(kind, options.pop("n_steps", SYNTHETIC_DEFAULTS["n_steps"]), **options)
+    n_steps = checked.pop("n_steps")
+    return kind, n_steps, delay_s, checked
+
+
 def _check_synthetic_curve(config: dict) -> None:
-    """A synthetic curve is cheap: draw it once (seed 0, no delay) to check the config."""
-    synthetic_curve({**config, "delay_s": 0.0}, seed=0)
+    _synthetic_settings(config)
 
 
 @register_experiment("synthetic_curve", check=_check_synthetic_curve)
 def synthetic_curve(config: dict, seed: int) -> pd.DataFrame:
     """A learning curve from :mod:`thomas.analysis.generators`, with its ground truth.
 
-    Config keys: ``kind`` (a generator name, default ``"logistic_jump"``), ``n_steps`` (300), any
-    generator option (``noise``, ``sd``, ``phi``, ``trials``, ``width``, ``onset``, ``direction``,
-    ...), and ``delay_s`` (seconds to sleep, to emulate a slow experiment; default 0).
+    Config keys: ``kind`` (a generator name, default ``"logistic_jump"``), ``n_steps`` (300), the
+    generator's options and its noise model's (``noise``, ``sd``, ``phi``, ``trials``, ``width``,
+    ``onset``, ``direction``, ...: :data:`thomas.analysis.generators.CURVE_PARAMETERS`), and
+    ``delay_s`` (seconds to sleep, to emulate a slow experiment; default 0, at most
+    :data:`MAX_DELAY_S`). Unknown keys are refused.
 
     Returns
     -------
@@ -271,12 +271,7 @@ def synthetic_curve(config: dict, seed: int) -> pd.DataFrame:
     """
     from thomas.analysis.generators import CURVE_GENERATORS
 
-    options = dict(config)
-    kind = options.pop("kind", "logistic_jump")
-    n_steps = int(options.pop("n_steps", 300))
-    delay_s = float(options.pop("delay_s", 0.0))
-    if kind not in CURVE_GENERATORS:
-        raise ValueError(f"unknown curve kind {kind!r}; valid: {', '.join(sorted(CURVE_GENERATORS))}")
+    kind, n_steps, delay_s, options = _synthetic_settings(config)
     values, truth = CURVE_GENERATORS[kind](n_steps, seed=np.random.default_rng(seed), **options)
     if delay_s > 0:
         time.sleep(delay_s)
@@ -339,11 +334,8 @@ class SweepSpec:
         for i, c in enumerate(self.configs):
             if not isinstance(c, dict):
                 raise InputError(f"config {i} must be an object, got {c!r}", option="configs")
-        for s in self.seeds:
-            if not isinstance(s, numbers.Integral) or isinstance(s, bool) or s < 0:
-                raise InputError(f"seeds must be non-negative integers, got {s!r}", option="seeds")
+        self.seeds = [check("seeds", s, Seed()) for s in self.seeds]
         self.configs = [dict(c) for c in self.configs]
-        self.seeds = [int(s) for s in self.seeds]
         if not self.configs or not self.seeds:
             raise InputError("a sweep needs at least one config and one seed")
         try:
@@ -863,15 +855,35 @@ def run_sweep(
     if out.exists() and not out.is_dir():
         raise InputError("exists and is not a folder", path=out)
     created = not out.exists()
-    out.mkdir(parents=True, exist_ok=True)
     try:
-        with FolderLock(out, wait=wait) as lock:
-            return _run_locked(spec, out, function, engine, workers, address, max_attempts,
-                               progress, on_outcome, took_over=lock.previous_holder)
+        with _terminate_as_exit():
+            out.mkdir(parents=True, exist_ok=True)
+            with FolderLock(out, wait=wait) as lock:
+                return _run_locked(spec, out, function, engine, workers, address, max_attempts,
+                                   progress, on_outcome, took_over=lock.previous_holder)
     except BaseException:
         if created and not any((out / RUNS_FOLDER).rglob("*.parquet")):
             shutil.rmtree(out, ignore_errors=True)  # nothing finished: leave nothing behind
         raise
+
+
+@contextlib.contextmanager
+def _terminate_as_exit():
+    """Turn SIGTERM into ``SystemExit(143)`` while a sweep runs (in the main thread), so that a
+    terminated sweep cleans up as an interrupted one does (workers stopped, lock released, a
+    folder with no finished run removed)."""
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+
+    def terminate(signum, frame):
+        raise SystemExit(128 + signum)
+
+    previous = signal.signal(signal.SIGTERM, terminate)
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGTERM, signal.SIG_DFL if previous is None else previous)
 
 
 def _run_locked(spec, out, function, engine, workers, address, max_attempts, progress,
