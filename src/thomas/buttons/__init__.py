@@ -2,7 +2,8 @@
 
 Modules: :mod:`~thomas.buttons.config` (:class:`ButtonsConfig`, the env), :mod:`~thomas.buttons.learner`
 (:class:`ButtonLearner`), :mod:`~thomas.buttons.loop` (:func:`run_buttons`), :mod:`~thomas.buttons.evaluation`
-(novel panels, AUC), :mod:`~thomas.buttons.storage` (:func:`save_result`), :mod:`~thomas.buttons.figures`,
+(novel panels, physics truth, detection measures), :mod:`~thomas.buttons.measures` (AP, precision@k,
+log-loss, Brier, surprise, H(M)/H(M|V)/I(M;V), learning-curve summaries), :mod:`~thomas.buttons.storage` (:func:`save_result`), :mod:`~thomas.buttons.figures`,
 :mod:`~thomas.buttons.refinement` (local refinement of the candidates).
 
 One push (:meth:`ButtonLearner.propose`, the env step, then :meth:`ButtonLearner.learn`; :func:`run_buttons`
@@ -66,7 +67,14 @@ from thomas.buttons.config import (
     ButtonsConfig,
     make_doorbell_env,
 )
-from thomas.buttons.evaluation import NovelPanel, detection_auc, load_novel_panels, patch_labels
+from thomas.buttons.evaluation import (
+    NovelPanel,
+    detection_auc,
+    detection_measures,
+    env_truth,
+    load_novel_panels,
+    patch_labels,
+)
 from thomas.buttons.learner import ButtonLearner
 from thomas.buttons.loop import ButtonsResult, run_buttons
 from thomas.buttons.storage import save_result
@@ -82,6 +90,8 @@ __all__ = [
     "make_doorbell_env",
     "patch_labels",
     "detection_auc",
+    "detection_measures",
+    "env_truth",
     "ENV_ID",
     "DEFAULT_CHECKPOINTS",
     "DEFAULT_N_CANDIDATES",
