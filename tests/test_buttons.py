@@ -258,3 +258,17 @@ def test_detection_measures_over_reachable_patches_and_the_curve_summary():
     np.testing.assert_allclose(train.h_m_reachable_bits - train.h_m_given_v_reachable_bits,
                                train.i_m_v_reachable_bits, atol=1e-12)
     assert (train.h_m_reachable_bits <= 1.0 + 1e-12).all()
+
+
+def test_learning_curves_draw_one_band_per_strategy_and_measure():
+    import pandas as pd
+
+    from thomas.buttons.figures import plot_learning_curves
+
+    rows = [{"measure": m, "strategy": s, "training_pushes": p, "mean": 0.5, "low": 0.4, "high": 0.6}
+            for m in ("ap_mean", "success_rate") for s in ("random", "uncertainty_reduction") for p in (10, 50, 150)]
+    figure = plot_learning_curves(pd.DataFrame(rows), {"success_rate": "success", "ap_mean": "AP"})
+    axes = figure.axes
+    assert [ax.get_ylabel() for ax in axes] == ["success", "AP"]
+    assert all(len(ax.lines) == 2 and len(ax.collections) == 2 for ax in axes)
+    np.testing.assert_array_equal(axes[0].lines[0].get_xdata(), [10, 50, 150])
