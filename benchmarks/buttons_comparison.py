@@ -163,7 +163,9 @@ def report(out: Path, strategies, reference: str, measures, at) -> str:
                   "| strategy | " + " | ".join(f"@{p}" for p in pushes) + " |", "|---|" + "---|" * len(pushes)]
         for strategy in strategies:
             rows = part[part.strategy == strategy].set_index("training_pushes")
-            cells = [_cell(*rows.loc[p, ["mean", "low", "high", "n"]]) if p in rows.index else "--" for p in pushes]
+            digits = 4 if measure.startswith(("h_", "i_")) else 3
+            cells = [_cell(*rows.loc[p, ["mean", "low", "high", "n"]], digits=digits) if p in rows.index else "--"
+                     for p in pushes]
             lines.append(f"| {strategy} | " + " | ".join(cells) + " |")
         lines.append("")
     lines += ["| strategy | AULC success 10-150 | AULC AP 10-150 | KM median pushes to success >= 90 % "
