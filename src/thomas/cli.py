@@ -726,9 +726,7 @@ def phase_detect(
     import json
 
     from thomas.analysis.curves import read_curves
-    from thomas.analysis.phase import PhaseDetector, phase_report
-
-    from thomas.analysis.phase import MAX_BOOTSTRAP
+    from thomas.analysis.phase import MAX_BOOTSTRAP, PhaseDetector, format_step, phase_report
 
     _check_number("--bic-margin", bic_margin)
     _check_number("--max-width", max_width, above=0.0, at_most=1.0)
@@ -757,11 +755,13 @@ def phase_detect(
     for name in ("run", "transition", "onset", "95% CI", "width", "best smooth", "dBIC"):
         view.add_column(name)
     fmt = lambda x: "-" if x is None else f"{x:.4g}"  # noqa: E731
+    spans = table.groupby("run")["step"].agg(lambda s: s.max() - s.min())
     for r in results:
-        ci = "-" if r.ci is None else f"[{r.ci[0]:.4g}, {r.ci[1]:.4g}]"
-        view.add_row(Text(r.run), "yes" if r.transition else "no", fmt(r.onset), ci, fmt(r.width),
-                     str(r.best_smooth_model), fmt(r.delta_bic))
-    console.print(view)
+        span = float(spans.get(r.run, 0.0))
+        ci = "-" if r.ci is None else f"[{format_step(r.ci[0], span)}, {format_step(r.ci[1], span)}]"
+        view.add_row(Text(r.run), "yes" if r.transition else "no", format_step(r.onset, span), ci,
+                     fmt(r.width), str(r.best_smooth_model), fmt(r.delta_bic))
+    Console(width=max(console.width, 120)).print(view)  # onsets at full width, not cut with "…"
     if plot:
         console.print(f"figure: {plot}", markup=False, highlight=False)
 

@@ -145,17 +145,19 @@ def _inside(x, low, high, closed: str) -> bool:
 
 @dataclass(frozen=True)
 class Integer(Constraint):
-    """An integer in ``[low, high]`` (a bound of ``None`` is open-ended); an integral float is
-    accepted and converted (``1e3`` -> ``1000``), booleans and text are not."""
+    """An integer in ``[low, high]`` (a bound of ``None`` is open-ended). Unless ``strict``, an
+    integral float is accepted and converted (JSON's ``1e3`` -> ``1000``); booleans and text never
+    are."""
 
     low: int | None = None
     high: int | None = None
+    strict: bool = False
 
     def convert(self, value):
         if isinstance(value, bool) or not isinstance(value, numbers.Real):
             raise Refused
         if not isinstance(value, numbers.Integral):
-            if not math.isfinite(value) or value != math.floor(value):
+            if self.strict or not math.isfinite(value) or value != math.floor(value):
                 raise Refused
         number = int(value)
         if not _inside(number, self.low, self.high, "both"):
@@ -207,10 +209,11 @@ class Choice(Constraint):
 
 @dataclass(frozen=True)
 class Seed(Integer):
-    """A random seed: an integer in ``[0, MAX_SEED]``."""
+    """A random seed: an integer (not a float) in ``[0, MAX_SEED]``."""
 
     low: int | None = 0
     high: int | None = MAX_SEED
+    strict: bool = True
 
     def describe(self) -> str:
         return f"a seed (an integer in [0, {MAX_SEED}])"

@@ -15,11 +15,14 @@ import pandas as pd
 
 from thomas.errors import InputError
 
-__all__ = ["RUN_COLUMN", "STEP_COLUMN", "DEFAULT_METRIC", "read_curves", "validate_curves"]
+__all__ = ["RUN_COLUMN", "STEP_COLUMN", "DEFAULT_METRIC", "MAX_MAGNITUDE", "read_curves",
+           "validate_curves"]
 
 RUN_COLUMN = "run"
 STEP_COLUMN = "step"
 DEFAULT_METRIC = "value"
+MAX_MAGNITUDE = 1e300
+"""Largest magnitude of a step or a value: differences of two such numbers are still finite."""
 
 
 def read_curves(path: str | PathLike, *, metric: str = DEFAULT_METRIC) -> pd.DataFrame:
@@ -124,4 +127,9 @@ def _numeric_column(column: pd.Series, name: str, path) -> pd.Series:
         row = int(np.flatnonzero(nonfinite)[0])
         raise InputError(f"value is {values[row]} (must be finite)", path=path, row=row + 1,
                          column=name)
+    huge = np.abs(values) > MAX_MAGNITUDE
+    if huge.any():
+        row = int(np.flatnonzero(huge)[0])
+        raise InputError(f"value is {float(values[row])!r}; at most {MAX_MAGNITUDE:g} in magnitude",
+                         path=path, row=row + 1, column=name)
     return pd.Series(values, index=column.index)

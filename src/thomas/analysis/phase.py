@@ -32,7 +32,6 @@ Results per run are :class:`RunPhase` records; :func:`detect_transitions` analys
 
 from __future__ import annotations
 
-import numbers
 from dataclasses import asdict, dataclass, field
 
 import numpy as np
@@ -47,8 +46,15 @@ from thomas.analysis.curve_models import (
     LogisticFamily,
     make_family,
 )
-from thomas.analysis.curves import DEFAULT_METRIC, RUN_COLUMN, STEP_COLUMN, validate_curves
+from thomas.analysis.curves import (
+    DEFAULT_METRIC,
+    MAX_MAGNITUDE,
+    RUN_COLUMN,
+    STEP_COLUMN,
+    validate_curves,
+)
 from thomas.errors import InputError
+from thomas.params import Integer, Real, Seed, check
 
 __all__ = [
     "DEFAULT_BIC_MARGIN",
@@ -86,27 +92,11 @@ MAX_BOOTSTRAP = 10_000
 MAX_LOGISTIC_GRID = 100_000
 """Most coarse logistic shapes (``n_onsets * n_widths``), each a basis row of every fit."""
 CONSTANT_TOLERANCE = 1e-12
-"""A run whose range is below this (relative to its magnitude) is constant: reported without a
-decision."""
-
-
-def _check_real(name, value, *, low=None, high=None, low_open=False, high_open=False) -> None:
-    ok = isinstance(value, numbers.Real) and not isinstance(value, bool) and np.isfinite(value)
-    if ok and low is not None:
-        ok = value > low if low_open else value >= low
-    if ok and high is not None:
-        ok = value < high if high_open else value <= high
-    if not ok:
-        interval = ""
-        if low is not None or high is not None:
-            interval = (f" in {'(' if low_open else '['}{low:g}, {high:g}{')' if high_open else ']'}")
-        raise InputError(f"must be a finite number{interval}, got {value!r}", option=name)
-
-
-def _check_count(name, value, low: int, high: int) -> None:
-    if (not isinstance(value, numbers.Integral) or isinstance(value, bool)
-            or not low <= value <= high):
-        raise InputError(f"must be an integer in [{low}, {high}], got {value!r}", option=name)
+"""A run whose range is below this fraction of its largest magnitude is constant (float rounding
+of one level): reported without a decision."""
+MIN_RANGE = 1e-300
+"""Smallest range of a varying run's values and of a run's steps: below it floats are subnormal
+and lose precision, so such input is refused."""
 
 
 @dataclass
@@ -170,20 +160,39 @@ class RunPhase:
     note: str = ""
 
     def as_dict(self) -> dict:
-        """JSON-ready ``dict`` (floats rounded to 6 significant digits)."""
-        return _rounded(asdict(self))
+        """JSON-ready ``dict``: every float at full precision (``json.dumps`` writes the shortest
+        text that reads back as the same float), non-finite ones as ``None``."""
+        return _plain(asdict(self))
 
 
-def _rounded(value):
+def _plain(value):
+    """``value`` with numpy scalars as Python ones and non-finite floats as ``None``."""
     if isinstance(value, dict):
-        return {k: _rounded(v) for k, v in value.items()}
+        return {k: _plain(v) for k, v in value.items()}
     if isinstance(value, list | tuple):
-        return [_rounded(v) for v in value]
+        return [_plain(v) for v in value]
     if isinstance(value, float | np.floating):
-        return float(f"{float(value):.6g}") if np.isfinite(value) else None
+        return float(value) if np.isfinite(value) else None
     if isinstance(value, np.bool_):
         return bool(value)
+    if isinstance(value, np.integer):
+        return int(value)
     return value
+
+
+def format_step(value: float | None, span: float) -> str:
+    """A step (onset, interval end) with the digits that resolve 1/10,000 of ``span``.
+
+    On steps in epoch seconds (``1.7e9``, span 300) ``.4g`` prints every onset as ``1.7e+09``;
+    here the significant digits grow with ``|value| / span``.
+    """
+    if value is None:
+        return "-"
+    resolution = abs(span) * 1e-4
+    if resolution == 0 or value == 0:
+        return f"{value:.4g}"
+    digits = int(np.ceil(np.log10(abs(value) / resolution))) + 1
+    return f"{value:.{min(max(digits, 4), 17)}g}"
 
 
 class PhaseDetector(BaseEstimator):
@@ -244,6 +253,17 @@ class PhaseDetector(BaseEstimator):
         self.n_widths = n_widths
         self.seed = seed
 
+    _parameter_constraints = {
+        "bic_margin": Real(),
+        "max_width_fraction": Real(0.0, 1.0, closed="right"),
+        "n_bootstrap": Integer(0, MAX_BOOTSTRAP, strict=True),
+        "alpha": Real(0.0, 1.0, closed="neither"),
+        "confidence": Real(0.0, 1.0, closed="neither"),
+        "n_onsets": Integer(2, MAX_LOGISTIC_GRID, strict=True),
+        "n_widths": Integer(2, MAX_LOGISTIC_GRID, strict=True),
+    }
+    """Declared constraints of the numeric parameters (:mod:`thomas.params`)."""
+
     # -- public API ------------------------------------------------------------------------------
 
     def fit(self, curves: pd.DataFrame, y=None, *, metric: str = DEFAULT_METRIC) -> "PhaseDetector":
@@ -276,23 +296,14 @@ class PhaseDetector(BaseEstimator):
         if not models or unknown or len(set(models)) != len(models):
             raise InputError(f"must be distinct names among {', '.join(SMOOTH_FAMILIES)}, "
                              f"got {models!r}", option="smooth_models")
-        _check_real("bic_margin", self.bic_margin)
-        _check_real("max_width_fraction", self.max_width_fraction, low=0.0, high=1.0,
-                    low_open=True)
-        _check_count("n_bootstrap", self.n_bootstrap, 0, MAX_BOOTSTRAP)
-        _check_real("alpha", self.alpha, low=0.0, high=1.0, low_open=True, high_open=True)
-        _check_real("confidence", self.confidence, low=0.0, high=1.0, low_open=True,
-                    high_open=True)
-        _check_count("n_onsets", self.n_onsets, 2, MAX_LOGISTIC_GRID)
-        _check_count("n_widths", self.n_widths, 2, MAX_LOGISTIC_GRID)
+        for name, constraint in self._parameter_constraints.items():
+            check(name, getattr(self, name), constraint)
         if self.n_onsets * self.n_widths > MAX_LOGISTIC_GRID:
             raise InputError(f"n_onsets * n_widths = {self.n_onsets * self.n_widths} exceeds "
                              f"{MAX_LOGISTIC_GRID}", option="n_onsets")
         seed = self.seed
-        if not (seed is None or isinstance(seed, np.random.Generator)
-                or (isinstance(seed, numbers.Integral) and not isinstance(seed, bool) and seed >= 0)):
-            raise InputError(f"must be None, a non-negative integer or a numpy Generator, got {seed!r}",
-                             option="seed")
+        if not (seed is None or isinstance(seed, np.random.Generator)):
+            check("seed", seed, Seed())
 
     def detect(
         self, curves: pd.DataFrame, *, metric: str = DEFAULT_METRIC, validated: bool = False
@@ -359,6 +370,9 @@ class PhaseDetector(BaseEstimator):
             raise InputError("steps and values must be 1-D arrays of equal length")
         if not np.all(np.isfinite(values)) or not np.all(np.isfinite(steps)):
             raise InputError("steps and values must be finite")
+        if np.abs(values).max(initial=0.0) > MAX_MAGNITUDE or \
+                np.abs(steps).max(initial=0.0) > MAX_MAGNITUDE:
+            raise InputError(f"steps and values must be at most {MAX_MAGNITUDE:g} in magnitude")
         if np.any(np.diff(steps) <= 0):
             raise InputError("steps must be strictly increasing")
         return self._detect_group(steps, values[None, :], [run], np.random.default_rng(self.seed))[0]
@@ -374,8 +388,17 @@ class PhaseDetector(BaseEstimator):
                          note=f"fewer than {MIN_POINTS} points")
                 for name in names
             ]
-        constant = np.ptp(values, axis=1) <= CONSTANT_TOLERANCE * np.maximum(
-            1.0, np.abs(values).max(axis=1))
+        span = steps[-1] - steps[0]
+        if span < MIN_RANGE:
+            raise InputError(f"steps of run {names[0]!r} span {span!r}; at least {MIN_RANGE:g} "
+                             "(finer steps are subnormal floats)", column=STEP_COLUMN)
+        value_range = np.ptp(values, axis=1)
+        tiny = (value_range > 0) & (value_range < MIN_RANGE)
+        if tiny.any():
+            raise InputError(f"values of run {names[int(np.argmax(tiny))]!r} range over "
+                             f"{value_range[tiny][0]!r}; a varying run needs at least "
+                             f"{MIN_RANGE:g} (smaller values are subnormal floats)")
+        constant = value_range <= CONSTANT_TOLERANCE * np.abs(values).max(axis=1)
         if constant.any():  # no jump to find, and a zero-noise fit has no likelihood to compare
             varying = self._detect_group(steps, values[~constant],
                                          [n for n, c in zip(names, constant) if not c], rng
@@ -387,7 +410,12 @@ class PhaseDetector(BaseEstimator):
                          note="constant series") if c else next(found)
                 for name, c in zip(names, constant)
             ]
-        span = steps[-1] - steps[0]
+        # Standardised values: every fit is affine-equivariant, so the analysis runs on
+        # z = (y - centre) / scale (range [-1/2, 1/2]) at any magnitude and maps the levels and
+        # BICs back; nothing squares a 1e200 value or loses a 1e-15 jump.
+        centre = values.min(axis=1) + value_range / 2
+        scale = value_range
+        values = (values - centre[:, None]) / scale[:, None]
         u = (steps - steps[0]) / span
         m = n - 1
         smooth = [make_family(name) for name in tuple(self.smooth_models)]
@@ -397,7 +425,7 @@ class PhaseDetector(BaseEstimator):
         smooth_fits = [fit_shapes(grid.basis, values) for grid in smooth_grids]
         logistic_fit = fit_shapes(logistic_grid.basis, values, keep_profile=True)
 
-        def bic(loglik, family):
+        def bic(loglik, family):  # of z; that of y is 2 m log(scale) more for every model
             return -2.0 * loglik + (family.n_params + NOISE_PARAMETERS) * np.log(m)
 
         smooth_bic = np.vstack([bic(fit.loglik, fam) for fit, fam in zip(smooth_fits, smooth)])
@@ -442,8 +470,9 @@ class PhaseDetector(BaseEstimator):
             interior = bool(onset - INTERIOR_WIDTHS * width >= 0.0
                             and onset + INTERIOR_WIDTHS * width <= 1.0)
             transition = significant and abrupt and interior
-            bics = {fam.name: float(smooth_bic[i, r]) for i, fam in enumerate(smooth)}
-            bics["logistic"] = float(logistic_bic[r])
+            shift = 2.0 * m * np.log(scale[r])  # -2 loglik(y) = -2 loglik(z) + 2 m log(scale)
+            bics = {fam.name: float(smooth_bic[i, r] + shift) for i, fam in enumerate(smooth)}
+            bics["logistic"] = float(logistic_bic[r] + shift)
             results.append(
                 RunPhase(
                     run=name,
@@ -458,8 +487,8 @@ class PhaseDetector(BaseEstimator):
                     abrupt=abrupt,
                     interior=interior,
                     direction="rise" if amplitude >= 0 else "fall",
-                    level_before=float(level),
-                    level_after=float(level + amplitude),
+                    level_before=float(centre[r] + scale[r] * level),
+                    level_after=float(centre[r] + scale[r] * (level + amplitude)),
                     logistic_onset=to_steps(onset),
                     logistic_width=float(width * span),
                     phi=float(phi),
@@ -593,5 +622,5 @@ def phase_report(results: list[RunPhase], *, metric: str = DEFAULT_METRIC, **ext
             [float(np.percentile(onsets, 25)), float(np.percentile(onsets, 75))] if onsets else None
         ),
     }
-    return _rounded({"metric": metric, "runs": [r.as_dict() for r in results],
-                     "summary": summary, **extra})
+    return _plain({"metric": metric, "runs": [r.as_dict() for r in results],
+                   "summary": summary, **extra})
