@@ -50,9 +50,13 @@ Evaluation (:func:`run_buttons`): at each checkpoint of training pushes a *separ
 (same panel) and a separate random stream run ``n_eval_pushes`` exploitation pushes that update
 nothing, so evaluation never changes the training trajectory. Success = the buzzer really rang
 (``info["buzzer_true"]``). At the same checkpoints the visual model scores every patch of each
-*novel* panel (never pressed), and the AUC of functional-component detection is computed against
-the env's ``functional_mask`` at patch level -- over the whole image, over the panel's board only,
-and within buttons. Every checkpoint records every measure (:class:`ButtonsResult`).
+*novel* panel (never pressed) and is measured over the panel's reachable patches S against its
+physics truth (:func:`~thomas.buttons.evaluation.env_truth`: a patch is live when a full-depth
+press at its centre rings): AP, look-alike AP (live vs dead buttons and decorations), precision@k,
+log-loss and Brier score; the earlier AUCs against the cap pixels of ``functional_mask`` (whole
+image, board, within buttons) are kept beside them. The learner's H(M), H(M|V) and I(M;V) over the
+training panel's S and the prequential surprise of each push are logged too. Every checkpoint
+records every measure (:class:`ButtonsResult`).
 """
 
 from thomas.buttons.config import (
