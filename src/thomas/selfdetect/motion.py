@@ -8,7 +8,12 @@ max(1, round(``window_s`` x fps)) frames of look-back (3 at 30 fps, as the M of 
 1. **gain**: every frame is scaled by ``g_0 / g_t``, g_t the median grey level of the frame
    (sampled on a grid of every :data:`GAIN_STRIDE`-th pixel), g_0 that of the first frame, so a
    change of the lighting's brightness (flicker, auto-exposure) changes no pixel;
-2. **pixel change**: ``|I_t - I_{t-L}| > pixel_threshold`` grey levels (of 255), after the gain;
+2. **pixel change**: ``|I_t - I_{t-L}| > tau`` grey levels (of 255), after the gain, with
+   ``tau = max(pixel_threshold, noise_multiplier x sigma)``; sigma is the pixel noise of a
+   difference, estimated once from the first :data:`NOISE_ESTIMATE_S` s of frames (the median over
+   those frames of median |difference| / 0.6745; 0 for noise-free rendering, about 4 grey levels
+   for sensor noise of 3), during which M is undefined.  Fixed afterwards and the same for every
+   region and frame, it cannot line M up with the commands;
 3. **region change**: M = 1 when at least ``changed_fraction`` of the region's pixels changed.
 
 Sensor noise and compression artefacts change isolated pixels by a few grey levels; a moving edge
@@ -33,6 +38,10 @@ from thomas.errors import InputError
 GAIN_STRIDE = 4
 #: Frames darker than this median grey level keep their gain (no division by ~0).
 MIN_GAIN_LEVEL = 1.0
+#: Seconds of frames at the start from which the pixel noise is estimated.
+NOISE_ESTIMATE_S = 1.0
+#: Median |x| / MAD_TO_SD is the standard deviation of a Gaussian x.
+MAD_TO_SD = 0.6745
 
 
 @dataclass(frozen=True)
@@ -46,15 +55,19 @@ class RegionMotion:
     window_s : float
         Look-back (s); L = max(1, round(window_s x fps)) frames.
     pixel_threshold : float
-        Grey levels (0-255) a pixel must change by, after the gain correction.
+        Grey levels (0-255) a pixel must change by at least, after the gain correction.
     changed_fraction : float
         Fraction of a region's pixels that must change, in (0, 1].
+    noise_multiplier : float
+        The pixel threshold is at least this many noise standard deviations (0: no noise estimate,
+        M defined from the first L frames on).
     """
 
     patch_px: int = 5
     window_s: float = 0.1
     pixel_threshold: float = 6.0
     changed_fraction: float = 0.2
+    noise_multiplier: float = 4.0
 
     def __post_init__(self) -> None:
         if isinstance(self.patch_px, bool) or int(self.patch_px) != self.patch_px or self.patch_px < 1:
@@ -65,6 +78,8 @@ class RegionMotion:
             raise InputError(f"pixel_threshold must be in (0, 255) grey levels, got {self.pixel_threshold!r}")
         if not 0 < self.changed_fraction <= 1:
             raise InputError(f"changed_fraction must be in (0, 1], got {self.changed_fraction!r}")
+        if not self.noise_multiplier >= 0:
+            raise InputError(f"noise_multiplier must be >= 0, got {self.noise_multiplier!r}")
 
     def lag(self, fps: float) -> int:
         """Look-back in frames at ``fps`` (Hz)."""
@@ -106,6 +121,9 @@ class RegionMotionStream:
         self._ring = np.zeros((self.lag + 1, *self._crop), dtype=np.float32)
         self._reference_gain = None
         self.n_frames = 0
+        self._noise_frames = int(round(NOISE_ESTIMATE_S * fps)) if motion.noise_multiplier > 0 else 0
+        self._noise_levels: list[float] = []
+        self.threshold = float(motion.pixel_threshold) if self._noise_frames == 0 else None
 
     @property
     def n_regions(self) -> int:
@@ -122,7 +140,7 @@ class RegionMotionStream:
         -------
         ndarray of int64, shape (n_changed,), or None
             Indices into the row-major (rows, columns) region grid; None while fewer than L
-            earlier frames exist (M undefined).
+            earlier frames exist or the noise is being estimated (M undefined).
         """
         if frame.shape != self.frame_shape:
             raise InputError(f"frame {self.n_frames} has shape {frame.shape}, expected {self.frame_shape}")
@@ -138,7 +156,15 @@ class RegionMotionStream:
         if self.n_frames <= self.lag:
             return None
         earlier = self._ring[(slot - self.lag) % (self.lag + 1)]
-        changed = np.abs(scaled - earlier) > self.motion.pixel_threshold
+        difference = np.abs(scaled - earlier)
+        if self.threshold is None:
+            self._noise_levels.append(float(np.median(difference)) / MAD_TO_SD)
+            if len(self._noise_levels) >= self._noise_frames:
+                noise = float(np.median(self._noise_levels))
+                self.threshold = max(float(self.motion.pixel_threshold), self.motion.noise_multiplier * noise)
+                self._noise_levels = []
+            return None
+        changed = difference > self.threshold
         patch = self.motion.patch_px
         counts = changed.reshape(self.shape[0], patch, self.shape[1], patch).sum(axis=(1, 3), dtype=np.int32)
         return np.flatnonzero(counts >= self._min_changed)
