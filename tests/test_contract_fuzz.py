@@ -286,7 +286,7 @@ def test_record_spec_and_bag_readers_raise_input_error_only(examples, tmp_path):
 
 NOT_FINITE = ["nan", "inf", "-inf"]
 INVALID_VALUES = {
-    "--alpha": [*NOT_FINITE, "-1", "0", "1", "1e300"],
+    "--alpha": [*NOT_FINITE, "-1", "0", "1", "1e300", "abc"],
     "--bin-width": [*NOT_FINITE, "-1", "0", "1e300", "1e-300"],
     "--cap": [*NOT_FINITE, "-1", "0", "1e300", "1e-300"],
     "--duration": [*NOT_FINITE, "-1", "0", "1e300"],
@@ -295,9 +295,9 @@ INVALID_VALUES = {
     "--babbling-s": [*NOT_FINITE, "-1", "0", "1e300"],
     "--bic-margin": NOT_FINITE,
     "--max-width": [*NOT_FINITE, "-1", "0", "1.5"],
-    "--seed": ["-1", "-100"],
-    "--panel-seed": ["-1"],
-    "--pushes": ["0", "-1"],
+    "--seed": ["-1", "-100", "9223372036854775808", "99999999999999999999", "abc", "1.5"],
+    "--panel-seed": ["-1", "99999999999999999999"],
+    "--pushes": ["0", "-1", "abc"],
     "--candidates": ["0", "-1"],
     "--bootstrap": ["-1", "-100", "1000000000"],
 }
@@ -349,7 +349,7 @@ def _bad_option(command: str, option: str, value: str, folder: Path, good: Path)
     result = runner.invoke(app, [*words, *args, option, value])
     assert result.exit_code == EXIT_BAD_INPUT, (command, option, value, result.output)
     _assert_contract(result, written=[out])
-    assert option in result.stderr or "Invalid value" in result.stderr, result.stderr
+    assert error_line(result).startswith(f"error: {option}"), result.stderr
 
 
 @pytest.mark.parametrize("examples", [
