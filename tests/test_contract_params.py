@@ -473,3 +473,13 @@ def test_outside_the_accepted_range_the_cli_names_file_row_and_column(tmp_path):
     result = runner.invoke(app, ["phase", "detect", str(path)])
     assert result.exit_code == EXIT_BAD_INPUT
     assert error_line(result).startswith(f"error: {path}, row 1, column 'value': value is 1")
+
+
+def test_transfer_entropy_refuses_a_source_mask_that_defines_nothing():
+    from thomas.information.conditional import transfer_entropy
+
+    source, target = np.tile([0, 1], 20), np.tile([1, 0], 20)
+    with pytest.raises(InputError, match="source_mask is False everywhere"):
+        transfer_entropy(source, target, source_mask=np.zeros(40, dtype=bool))
+    assert transfer_entropy(source, target, source_mask=np.ones(40, dtype=bool)) == pytest.approx(
+        transfer_entropy(source, target))

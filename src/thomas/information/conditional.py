@@ -237,6 +237,8 @@ def _series(values, mask, name: str) -> tuple[np.ndarray, np.ndarray, bool]:
         defined = np.atleast_2d(defined)
         if defined.shape != array.shape:
             raise InputError(f"{name}_mask must have the shape of {name}, got {defined.shape} and {array.shape}")
+        if not defined.any():  # nothing to estimate from: refuse rather than return NaN
+            raise InputError(f"{name}_mask is False everywhere: no sample of the {name} is defined")
     filled = np.where(defined, array, 0)
     if filled.shape[1] == 0:
         raise InputError(f"{name} is empty: transfer entropy needs samples")
