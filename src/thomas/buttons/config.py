@@ -14,6 +14,7 @@ from thomas.exploration.uncertainty_then_exploit import (
     DEFAULT_SWITCH_THRESHOLD_BITS,
 )
 from thomas.learning.memory import DEFAULT_SMOOTHING, check_smoothing
+from thomas.params import ListOf, Seed, check
 
 __all__ = [
     "ButtonsConfig",
@@ -136,6 +137,9 @@ class ButtonsConfig:
         from thomas.sim.panel import panel_family
 
         panel_family(self.panel_family)
+        for name in ("seed", "panel_seed"):  # stored as 64-bit integers (Parquet)
+            check(name, getattr(self, name), Seed())
+        check("novel_panel_seeds", self.novel_panel_seeds, ListOf(Seed()))
         if self.push_depth is not None and not np.isfinite(self.push_depth):
             raise InputError(f"push_depth must be finite or None; got {self.push_depth!r}")
         if self.strategy not in available_strategies():
