@@ -50,7 +50,7 @@ from thomas.selfdetect.motion import RegionMotion
 from thomas.selfdetect.variables import DelayBinning
 
 #: Shifts with fewer pairs than this fraction of the unshifted table's are left out of the null.
-MIN_PAIR_FRACTION = 0.5
+MIN_PAIR_FRACTION = 0.3
 #: Looks: every LOOK_STEP_S s up to LOOK_LINEAR_UNTIL_S s, then each LOOK_RATIO x the previous.
 LOOK_STEP_S = 5.0
 LOOK_LINEAR_UNTIL_S = 60.0

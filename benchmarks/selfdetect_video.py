@@ -1,0 +1,194 @@
+"""Self/other segmentation from video: accuracy on MuJoCo babbling, speed, and memory on a long stream.
+
+1. ``--runs DIR [DIR ...]``: folders written by ``thomas babble --record-video`` (``commands.csv``,
+   ``video.mp4``, ``truth.npz``).  Per run, the mask of ``thomas selfdetect DIR/commands.csv
+   DIR/video.mp4`` (defaults) scored against the truth: IoU with the pixels where
+   ``self_share >= 0.1``, the share of the pixels where ``other_share >= 0.1`` in the mask, and of
+   the never-moving pixels (no arm in any frame); the same for the BH set before the clean-up, and
+   for the mask the stream had at each look (IoU over video time).  Goal per run: IoU >= 0.8, other
+   < 5 %, never-moving < 1 %; the number of runs meeting it with a two-sided 95 % Clopper-Pearson
+   interval.
+2. Speed (the first run, or ``--speed-video``): decoding + detection against real time, and against
+   the plain reference in the same process: keep the whole (frames x regions) M matrix and test each
+   moving region with the circular shift of the significance engine
+   (:func:`thomas.information.significance.circular_shift_mi`, masked FFT) -- the batch version of
+   the same question, whose memory grows with the video.
+3. Memory (``--memory-minutes``): peak traced memory (tracemalloc) of the stream over synthetic
+   640 x 480 video (analysed at 320 x 240) for 1 minute and for the given number of minutes.
+
+Run:  flock /tmp/thomas-heavy.lock .venv/bin/python benchmarks/selfdetect_video.py --runs runs/video/s100 ...
+Timings are wall-clock on whatever machine runs it (noisy on a shared machine).
+"""
+
+from __future__ import annotations
+
+import argparse
+import time
+import tracemalloc
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+from scipy.stats import binomtest
+
+from thomas.information.significance import benjamini_hochberg, circular_shift_mi, declustered_p_values
+from thomas.io.video import VideoFile
+from thomas.selfdetect.motion import RegionMotion
+from thomas.selfdetect.regions import RegionSelfDetector
+from thomas.selfdetect.segmentation import DEFAULT_DOWNSCALE, DEFAULT_PATCH_PX, segment_recording
+from thomas.selfdetect.synthetic_video import synthetic_video
+from thomas.selfdetect.variables import DelayBinning
+
+SHARE_LEVEL = 0.1
+GOAL_IOU, GOAL_OTHER, GOAL_NEVER = 0.8, 0.05, 0.01
+
+
+def scores(mask: np.ndarray, truth) -> tuple[float, float, float]:
+    """IoU with self pixels, share of other pixels in the mask, share of never-moving pixels in it."""
+    self_pixels = truth["self_share"] >= SHARE_LEVEL
+    other_pixels = truth["other_share"] >= SHARE_LEVEL
+    never = (truth["self_share"] == 0) & (truth["other_share"] == 0)
+    iou = (mask & self_pixels).sum() / max((mask | self_pixels).sum(), 1)
+    return float(iou), float((mask & other_pixels).sum() / max(other_pixels.sum(), 1)), \
+        float((mask & never).sum() / max(never.sum(), 1))
+
+
+def grid_pixels(grid: np.ndarray, side: int, shape: tuple[int, int]) -> np.ndarray:
+    """A (rows, columns) region grid as (height, width) pixels, regions of ``side`` pixels."""
+    blocks = np.kron(grid, np.ones((side, side), dtype=bool))
+    full = np.zeros(shape, dtype=bool)
+    rows, cols = min(shape[0], blocks.shape[0]), min(shape[1], blocks.shape[1])
+    full[:rows, :cols] = blocks[:rows, :cols]
+    return full
+
+
+def accuracy(runs: list[Path]) -> pd.DataFrame:
+    rows = []
+    for run in runs:
+        truth = np.load(run / "truth.npz")
+        commands = pd.read_csv(run / "commands.csv")
+        segmentation = segment_recording(commands, run / "video.mp4")
+        results, info = segmentation.results, segmentation.info
+        height, width = truth["self_share"].shape
+        iou, other, never = scores(segmentation.pixel_mask(), truth)
+        side = results.patch_px * info.downscale
+        iou_bh, other_bh, never_bh = scores(grid_pixels(results.bh_mask, side, (height, width)), truth)
+        by_look = {f"iou_{t:g}s": scores(grid_pixels(look, side, (height, width)), truth)[0]
+                   for t, look in zip(results.look_times_s, results.look_masks)}
+        duration = (results.n_frames - 1) / info.fps
+        rows.append({"run": run.name, "duration_s": duration, "iou": iou, "other": other, "never": never,
+                     "iou_bh": iou_bh, "other_bh": other_bh, "never_bh": never_bh,
+                     "self_regions": int(results.mask.sum()), "tested": int(results.tested.sum()),
+                     "realtime_x": duration / segmentation.processing_s,
+                     "goal": iou >= GOAL_IOU and other < GOAL_OTHER and never < GOAL_NEVER, **by_look})
+    return pd.DataFrame(rows)
+
+
+def plain_reference(frames, commands_s: np.ndarray, fps: float, motion: RegionMotion,
+                    binning: DelayBinning, alpha: float = 0.05) -> tuple[np.ndarray, int]:
+    """Batch reference: the whole M matrix, then the engine's masked circular shift per moving region.
+
+    Returns the BH self flags per region and the bytes of the M matrix it had to keep.
+    """
+    stream = None
+    moved_rows, times = [], []
+    for t_s, frame in frames:
+        if stream is None:
+            stream = motion.stream(fps, *frame.shape)
+        changed = stream.update(frame)
+        row = np.zeros(stream.n_regions, dtype=np.int8) - 1
+        if changed is not None:
+            row[:] = 0
+            row[changed] = 1
+        moved_rows.append(row)
+        times.append(t_s)
+    moved = np.array(moved_rows).T  # (regions, frames)
+    times = np.asarray(times)
+    last = np.searchsorted(commands_s, times + 1e-9, side="right") - 1
+    delay = np.where(last >= 0, times - commands_s[np.maximum(last, 0)], np.nan)
+    codes = binning.bin(delay)
+    defined = moved[0] >= 0
+    onsets = ((moved[:, 1:] == 1) & (moved[:, :-1] == 0)).sum(axis=1)
+    tested = np.flatnonzero(onsets >= 5)
+    flags = np.zeros(moved.shape[0], dtype=bool)
+    if tested.size:
+        x = np.where(moved[tested] >= 0, moved[tested], 0)
+        mi = circular_shift_mi(x, np.maximum(codes, 0), 2, binning.n_bins,
+                               x_mask=np.broadcast_to(defined, x.shape), y_mask=codes >= 0)
+        min_shift = int(round(4.0 * fps))
+        observed, null = mi[:, 0], mi[:, min_shift : mi.shape[1] - min_shift + 1]
+        reject, _ = benjamini_hochberg(declustered_p_values(observed, null), alpha)
+        flags[tested] = reject
+    return flags, moved.nbytes
+
+
+def speed(video: Path, commands: pd.DataFrame, repeats: int = 2) -> dict:
+    commands_s = np.unique(commands["t"].to_numpy(float))
+    source = VideoFile(video, downscale=DEFAULT_DOWNSCALE)
+    motion = RegionMotion(patch_px=DEFAULT_PATCH_PX // DEFAULT_DOWNSCALE)
+    binning = DelayBinning()
+    decoded = list(source)
+    duration = (len(decoded) - 1) / source.info.fps
+    stream_s, reference_s, decode_s = [], [], []
+    for _ in range(repeats):
+        started = time.perf_counter()
+        for _ in VideoFile(video, downscale=DEFAULT_DOWNSCALE):
+            pass
+        decode_s.append(time.perf_counter() - started)
+        started = time.perf_counter()
+        detector = RegionSelfDetector(motion=motion, binning=binning, cleanup=False).fit(
+            decoded, commands_s, source.info.fps)
+        stream_s.append(time.perf_counter() - started)
+        started = time.perf_counter()
+        flags, matrix_bytes = plain_reference(decoded, commands_s, source.info.fps, motion, binning)
+        reference_s.append(time.perf_counter() - started)
+    stream_flags = detector.results_.bh_mask.ravel()
+    agree = float((stream_flags == flags).mean())
+    return {"video_s": duration, "decode_s": min(decode_s), "stream_s": min(stream_s),
+            "reference_s": min(reference_s), "realtime_x": duration / (min(decode_s) + min(stream_s)),
+            "stream_vs_reference": min(reference_s) / min(stream_s), "reference_matrix_mb": matrix_bytes / 1e6,
+            "same_decision_share": agree, "stream_self": int(stream_flags.sum()), "reference_self": int(flags.sum())}
+
+
+def memory(minutes: float) -> dict:
+    out = {}
+    for length in (1.0, minutes):
+        video = synthetic_video(1, width=320, height=240, duration_s=60.0 * length, n_self=4, n_other=4,
+                                blob_px=16, travel_px=10)
+        detector = RegionSelfDetector(motion=RegionMotion(patch_px=DEFAULT_PATCH_PX // DEFAULT_DOWNSCALE))
+        tracemalloc.start()
+        started = time.perf_counter()
+        detector.fit(video.frames(), video.command_times_s, video.fps)
+        elapsed = time.perf_counter() - started
+        _, peak = tracemalloc.get_traced_memory()
+        tracemalloc.stop()
+        out[f"{length:g} min"] = {"peak_mb": peak / 1e6, "seconds": elapsed}
+    return out
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("--runs", nargs="*", default=[], help="folders of thomas babble --record-video")
+    parser.add_argument("--no-speed", action="store_true")
+    parser.add_argument("--memory-minutes", type=float, default=0.0, help="0: skip the memory benchmark")
+    args = parser.parse_args()
+    runs = [Path(r) for r in args.runs]
+    if runs:
+        table = accuracy(runs)
+        with pd.option_context("display.width", 200, "display.max_columns", 40):
+            print(table.round(4).to_string(index=False))
+        met = int(table["goal"].sum())
+        interval = binomtest(met, len(table)).proportion_ci()
+        print(f"\nmean IoU {table['iou'].mean():.3f} (min {table['iou'].min():.3f}), other {table['other'].mean():.4f} "
+              f"(max {table['other'].max():.4f}), never-moving {table['never'].mean():.4f} "
+              f"(max {table['never'].max():.4f}); BH set before clean-up: IoU {table['iou_bh'].mean():.3f}, "
+              f"other {table['other_bh'].mean():.4f}, never {table['never_bh'].mean():.4f}")
+        print(f"runs meeting the goal: {met}/{len(table)} [{interval.low:.2f}, {interval.high:.2f}]")
+        if not args.no_speed:
+            print("\nspeed:", speed(runs[0] / "video.mp4", pd.read_csv(runs[0] / "commands.csv")))
+    if args.memory_minutes > 0:
+        print("\nmemory:", memory(args.memory_minutes))
+
+
+if __name__ == "__main__":
+    main()
