@@ -483,3 +483,25 @@ def test_transfer_entropy_refuses_a_source_mask_that_defines_nothing():
         transfer_entropy(source, target, source_mask=np.zeros(40, dtype=bool))
     assert transfer_entropy(source, target, source_mask=np.ones(40, dtype=bool)) == pytest.approx(
         transfer_entropy(source, target))
+
+
+def test_a_numerical_warning_is_one_warning_line_not_a_python_warning(monkeypatch):
+    import contextlib
+    import io
+
+    from thomas import cli
+
+    @cli.reports_input_errors
+    def command():
+        with np.errstate(all="warn"):
+            np.log(np.zeros(3))  # divide by zero
+            np.sqrt(-np.ones(2))  # invalid value
+
+    shown = io.StringIO()
+    monkeypatch.setattr(cli, "err_console", cli.Console(file=shown, width=200))
+    with warnings.catch_warnings(), contextlib.redirect_stderr(io.StringIO()) as python_stderr:
+        warnings.simplefilter("default")
+        command()
+    lines = [line for line in shown.getvalue().splitlines() if line.strip()]
+    assert len(lines) == 1 and lines[0].startswith("warning: 2 numerical warning(s)"), lines
+    assert python_stderr.getvalue() == ""

@@ -16,6 +16,7 @@ import functools
 import math
 import os
 import sys
+import warnings
 from pathlib import Path
 from typing import Callable
 
@@ -122,7 +123,8 @@ def reports_input_errors(command: Callable) -> Callable:
     @functools.wraps(command)
     def wrapper(*args, **kwargs):
         try:
-            return command(*args, **kwargs)
+            with _numerical_warnings_in_one_line():
+                return command(*args, **kwargs)
         except InputError as error:
             _print_error(str(error))
         except MissingExtraError as error:
@@ -150,6 +152,24 @@ def reports_input_errors(command: Callable) -> Callable:
         raise typer.Exit(EXIT_BAD_INPUT)
 
     return wrapper
+
+
+@contextlib.contextmanager
+def _numerical_warnings_in_one_line():
+    """numpy's RuntimeWarnings (overflow, invalid value) of a command that completes become one
+    ``warning:`` line on stderr instead of Python's multi-line warnings; other warnings pass."""
+    with warnings.catch_warnings(record=True) as caught:  # the filters in force still apply
+        yield
+    numerical = [w for w in caught if issubclass(w.category, RuntimeWarning)]
+    for w in caught:
+        if not issubclass(w.category, RuntimeWarning):
+            warnings.showwarning(w.message, w.category, w.filename, w.lineno)
+    if numerical:
+        err_console.print(Text.assemble(
+            ("warning: ", "bold yellow"),
+            one_line(f"{len(numerical)} numerical warning(s) from numpy, first: {numerical[0].message}; "
+                     "the input may be at the edge of what the analysis resolves")),
+            highlight=False, soft_wrap=True)
 
 
 # --- option checks: run first in every command, before any file is read or work is done -------

@@ -69,17 +69,31 @@ def atomic_path(path: str | PathLike, *, keep_suffix: bool = False) -> Iterator[
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
     suffix = path.suffix if keep_suffix else TEMPORARY_SUFFIX
-    handle, name = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=suffix)
+    prefix = f".{path.name}."
+    with _named_as(path, prefix):
+        handle, name = tempfile.mkstemp(dir=path.parent, prefix=prefix, suffix=suffix)
     os.close(handle)
     temporary = Path(name)
     os.chmod(temporary, _DEFAULT_MODE)  # mkstemp makes 0600; give the file the usual mode
     try:
-        yield temporary
-        with open(temporary, "rb+") as stream:
-            os.fsync(stream.fileno())
-        os.replace(temporary, path)
+        with _named_as(path, prefix):
+            yield temporary
+            with open(temporary, "rb+") as stream:
+                os.fsync(stream.fileno())
+            os.replace(temporary, path)
     finally:
         temporary.unlink(missing_ok=True)
+
+
+@contextmanager
+def _named_as(path: Path, prefix: str) -> Iterator[None]:
+    """An OSError about the temporary file is reported for ``path``, the file the user named."""
+    try:
+        yield
+    except OSError as error:
+        if error.filename is None or not Path(error.filename).name.startswith(prefix):
+            raise
+        raise type(error)(error.errno, error.strerror, str(path)) from None
 
 
 def write_text_atomic(text: str, path: str | PathLike, *, newline: str | None = None) -> Path:
