@@ -262,16 +262,16 @@ def test_babble_record_video_writes_video_and_truth(tmp_path):
     pytest.importorskip("mujoco")
     pytest.importorskip("imageio_ffmpeg")
     out = tmp_path / "run"
-    result = runner.invoke(app, ["babble", "--duration", "2", "--out", str(out), "--record-video", "--json",
+    result = runner.invoke(app, ["babble", "--duration", "4", "--out", str(out), "--record-video", "--json",
                                  "--test", "circular-shift"])
     assert result.exit_code == 0, result.output
     truth = np.load(out / "truth.npz")
     assert truth["self_share"].shape == (480, 640) and truth["other_share"].shape == (480, 640)
-    assert int(truth["n_frames"]) == 61
+    assert int(truth["n_frames"]) == 121
     assert 0.02 < (truth["self_share"] > 0).mean() < 0.5 and (truth["other_share"] > 0).mean() > 0.01
     assert not ((truth["self_share"] > 0) & (truth["other_share"] > 0)).all()
     from thomas.io.video import VideoFile
 
     source = VideoFile(out / "video.mp4")
     assert (source.info.width, source.info.height, source.info.fps) == (640, 480, 30.0)
-    assert sum(1 for _ in source) == 61
+    assert sum(1 for _ in source) == 121
