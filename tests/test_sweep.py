@@ -448,3 +448,17 @@ def test_a_config_the_experiment_cannot_run_is_refused_before_any_work(tmp_path)
                                           r"\(config \{\"kind\": \"nonsense\"\}\)"):
         run_sweep(spec, tmp_path / "sw", workers=1)
     assert not (tmp_path / "sw").exists()
+
+
+@pytest.mark.slow
+def test_sigterm_before_any_record_stops_the_workers_and_leaves_nothing_behind(tmp_path):
+    out = tmp_path / "terminated"
+    process = _start_cli_sweep(out, "--set", "delay_s=60")  # the last --set wins
+    _wait_for(lambda: (out / "sweep.json").exists(), process, "the sweep folder")
+    time.sleep(1.0)  # the worker is inside its 60-s run
+    started = time.monotonic()
+    os.kill(process.pid, signal.SIGTERM)
+    process.communicate(timeout=60)
+    assert process.returncode == 128 + signal.SIGTERM
+    assert time.monotonic() - started < 30  # the run in flight was not waited for
+    assert not out.exists()

@@ -507,7 +507,7 @@ class LocalEngine(SweepEngine):
             in_flight: dict = {}
             with ProcessPoolExecutor(max_workers=self.workers, mp_context=context,
                                      initializer=_die_with_parent,
-                                     initargs=(os.getpid(),)) as pool:
+                                     initargs=(os.getpid(),)) as pool, _stopped_on_exit(pool):
                 broken = False
                 while (queue or in_flight) and not broken:
                     # At most `workers` runs in flight, so a dead worker costs only those runs.
@@ -547,6 +547,19 @@ class LocalEngine(SweepEngine):
                     yield Outcome(task, error=f"worker process died {attempts[id(task)]} times")
                 else:
                     queue.append(task)
+
+
+@contextlib.contextmanager
+def _stopped_on_exit(pool: ProcessPoolExecutor):
+    """Kill the pool's workers when the sweep stops early (SIGTERM, Ctrl-C, an error): their runs
+    are not recorded anyway, and waiting for them would delay the exit by a whole run."""
+    try:
+        yield
+    except BaseException:
+        for process in list((getattr(pool, "_processes", None) or {}).values()):
+            process.kill()
+        pool.shutdown(wait=False, cancel_futures=True)
+        raise
 
 
 class RayEngine(SweepEngine):
