@@ -48,6 +48,11 @@ CURVE_MEASURES = {
     "h_m_given_v_image_bits": ("H(M|V) whole image (bits)", (0.0, 1.0)),
 }
 """Evaluation column -> (title, range the interval is clipped to)."""
+DESCRIPTIVE_MEASURES = ("success_rate", "precision_at_k_mean", "log_loss_bits_mean", "brier_mean",
+                        "h_m_given_v_reachable_bits", "i_m_v_reachable_bits", "surprise_bits_mean")
+"""Checkpoint measures also compared with the reference, outside the claimed family (no Holm)."""
+RUN_MEASURES = ("aulc_success", "aulc_ap")
+"""Per-run measures compared with the reference, outside the claimed family."""
 FIGURE_MEASURES = ("success_rate", "ap_mean", "lookalike_ap_mean", "h_m_given_v_reachable_bits")
 SUCCESS_TARGET = 0.95
 SUCCESS_LOWER_TARGET = 0.90
@@ -188,6 +193,22 @@ def report(out: Path, strategies, reference: str, measures, at) -> str:
                          f"{row.mean:+.3f} [{row.low:+.3f}, {row.high:+.3f}] | {row.p:.2g} | {row.p_holm:.2g} | "
                          f"{'yes' if row.claimed else 'no'} |")
         lines.append("")
+    others = [s for s in strategies if s != reference]
+    lines += ["Descriptive paired differences (reference minus each other strategy, same seeds; not in the "
+              "claimed family, no multiplicity correction): mean [95 % bootstrap interval], sign-flip p", "",
+              "| comparison | measure | pushes | difference | p |", "|---|---|---|---|---|"]
+    descriptive = comparisons(checkpoints, reference, others, DESCRIPTIVE_MEASURES, at)
+    for row in descriptive.itertuples():
+        lines.append(f"| {row.comparison} | {row.measure} | {row.pushes} | "
+                     f"{row.mean:+.4f} [{row.low:+.4f}, {row.high:+.4f}] | {row.p:.2g} |")
+    for other in others:
+        for measure in RUN_MEASURES:
+            per_run = runs.pivot_table(index="seed", columns="strategy", values=measure)
+            if {reference, other} <= set(per_run.columns):
+                d = paired_difference(per_run[reference], per_run[other], n_resamples=RESAMPLES)
+                lines.append(f"| {reference} - {other} | {measure} | 10-150 | "
+                             f"{d.mean:+.4f} [{d.low:+.4f}, {d.high:+.4f}] | {d.p_value:.2g} |")
+    lines.append("")
     final = checkpoints[(checkpoints.strategy == reference) & (checkpoints.training_pushes == max(pushes))]
     mean, low, high, n = bootstrap_mean(final.success_rate, (0, 1))
     group = runs[runs.strategy == reference]
