@@ -283,6 +283,41 @@ def read_commands_tracks(path: str | os.PathLike, commands_topic: str = COMMANDS
             validate_tracks(tracks, path=f"{path} (topic {tracks_topic})"))
 
 
+def read_commands(path: str | os.PathLike, commands_topic: str = COMMANDS_TOPIC) -> pd.DataFrame:
+    """Read the motor commands alone (e.g. beside an image topic), validated as in :func:`read_commands_tracks`.
+
+    Raises
+    ------
+    InputError
+        As :func:`read_commands_tracks`, for the commands topic.
+    MissingExtraError
+        If the ``io`` extra (``mcap``) is not installed.
+    """
+    try:
+        from mcap.reader import make_reader
+    except ImportError:
+        raise MissingExtraError("io", "reading MCAP files", "mcap") from None
+
+    path = Path(path)
+    if path.is_dir():
+        raise InputError("is a directory, expected an .mcap file", path=path)
+    names = ("t", "joint", "target")
+    rows = []
+    with open(path, "rb") as stream:
+        try:
+            for _schema, _channel, message in make_reader(stream).iter_messages(topics=[commands_topic]):
+                rows.append(_fields(message.data, names, path=path, topic=commands_topic, number=len(rows) + 1))
+        except InputError:
+            raise
+        except Exception as error:  # noqa: BLE001 - mcap raises many types on damaged files
+            raise InputError(f"not a readable MCAP file: truncated or corrupt ({type(error).__name__}: "
+                             f"{error})", path=path) from None
+    if not rows:
+        raise InputError(f"no messages on topic {commands_topic!r}", path=path)
+    table = pd.DataFrame(rows, columns=list(names), dtype=object)
+    return validate_commands(table, path=f"{path} (topic {commands_topic})")
+
+
 def _fields(data: bytes, names: tuple[str, ...], *, path: Path, topic: str, number: int) -> tuple:
     """The named fields of one JSON message, or an InputError naming topic and message number."""
     where = f"topic {topic}, message {number}"

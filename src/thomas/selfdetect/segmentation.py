@@ -168,7 +168,7 @@ def segmentation_document(segmentation: Segmentation, source: dict) -> dict:
 
 
 def read_command_source(path, commands_topic: str):
-    """Validated commands from ``commands.csv`` or a ROS 2 bag's command topic."""
+    """Validated commands from ``commands.csv``, or the command topic of an MCAP file or ROS 2 bag."""
     from thomas.io.tables import read_commands, validate_commands
 
     path = Path(path)
@@ -180,7 +180,9 @@ def read_command_source(path, commands_topic: str):
         return validate_commands(read_topic(path, commands_topic, DEFAULT_COMMAND_FIELDS),
                                  path=f"{path} (topic {commands_topic})")
     if path.suffix.lower() == ".mcap":
-        raise InputError("give the commands as commands.csv (or a ROS 2 bag) with an MCAP image topic", path=path)
+        from thomas.io.mcap import read_commands as read_mcap_commands
+
+        return read_mcap_commands(path, commands_topic)
     return read_commands(path)
 
 
