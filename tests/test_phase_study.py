@@ -66,3 +66,34 @@ def test_steps_where_a_measure_was_not_taken_are_left_out_of_its_curves():
     with_inf = results.assign(success_rate=results["success_rate"].fillna(np.inf))
     with pytest.raises(ValueError, match="finite"):
         sweep_curves(with_inf, metric="success_rate", step="training_pushes", config_id="c")
+
+
+def _one_run_sweep(tmp_path, values):
+    path = tmp_path / "results.parquet"
+    pd.DataFrame({"config_id": "c", "seed": 0, "step": np.arange(len(values)),
+                  "value": values}).to_parquet(path)
+    return path
+
+
+def test_phase_study_says_how_many_rows_it_left_out(tmp_path):
+    values, _ = logistic_jump(120, onset=60.0, width=2, sd=0.02, seed=0)
+    values[::3] = np.nan  # a third of the steps without a measurement
+    path = _one_run_sweep(tmp_path, values)
+    result = CliRunner().invoke(app, ["phase", "study", str(path), "-m", "value", "--no-flags",
+                                      "--out", str(tmp_path / "study")])
+    assert result.exit_code == 0, result.output
+    assert "warning: --metric value: 40 of 120 rows have no value" in " ".join(result.stderr.split())
+    summary = pd.read_csv(tmp_path / "study" / "summary.csv")
+    assert summary["rows_without_value"].tolist() == [40]
+
+
+def test_phase_study_refuses_a_run_without_any_value(tmp_path):
+    from cli_contract import error_line
+
+    path = _one_run_sweep(tmp_path, np.full(50, np.nan))
+    out = tmp_path / "study"
+    result = CliRunner().invoke(app, ["phase", "study", str(path), "-m", "value", "--no-flags",
+                                      "--out", str(out)])
+    assert result.exit_code == 2
+    assert "metric 'value' has no value at all in seed 0" in error_line(result)
+    assert not out.exists()

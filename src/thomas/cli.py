@@ -799,7 +799,8 @@ def phase_study(
     """Transitions per config and metric of a sweep, their coincidence, flags; writes a report."""
     from pathlib import Path
 
-    from thomas.analysis.study import analyse_sweep, load_sweep_results, write_study
+    from thomas.analysis.study import (analyse_sweep, load_sweep_results, rows_without_value,
+                                       write_study)
 
     _check_seed("--seed", seed)
     _check_output_folder("--out", out)
@@ -810,6 +811,12 @@ def phase_study(
         table = load_sweep_results(path)
         with err_console.status("analysing the sweep"):
             study = analyse_sweep(table, metrics=metric, step=step, flags=flags, seed=seed)
+        for name in metric:  # NaN rows are steps a metric was not measured at: say so, once
+            left_out = rows_without_value(table, metric=name)
+            if left_out:
+                err_console.print(f"warning: --metric {name}: {left_out} of {len(table)} rows have "
+                                  "no value (steps it was not measured at) and were left out",
+                                  markup=False, highlight=False, soft_wrap=True)
         with _output_folder(out):
             report = write_study(study, out, title=f"Phase study of {source}")
     except ValueError as error:

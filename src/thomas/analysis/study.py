@@ -33,8 +33,8 @@ from thomas.analysis.phase import PhaseDetector, results_frame
 from thomas.io.atomic import write_csv_atomic, write_parquet_atomic, write_text_atomic
 from thomas.io.markdown import markdown_table
 
-__all__ = ["PhaseStudy", "load_sweep_results", "sweep_curves", "analyse_sweep", "coincidence",
-           "paired_lag", "write_study"]
+__all__ = ["PhaseStudy", "load_sweep_results", "sweep_curves", "rows_without_value",
+           "analyse_sweep", "coincidence", "paired_lag", "write_study"]
 
 RESULTS_FILE = "results.parquet"
 BOOTSTRAP_REPLICATES = 2000
@@ -97,14 +97,20 @@ def sweep_curves(results: pd.DataFrame, *, metric: str, step: str = STEP_COLUMN,
         Keep only this config (default: all rows; then runs are ``"<config_id>/seed-<seed>"``).
 
     Rows where ``metric`` is NaN are steps at which it was not measured (e.g. checkpoint measures
-    of ``buttons_curve``, recorded every ``checkpoint_every`` pushes) and are left out; infinite
-    values are still an error.
+    of ``buttons_curve``, recorded every ``checkpoint_every`` pushes) and are left out (counted by
+    :func:`rows_without_value`); a run without any value of ``metric`` is an error, and so are
+    infinite values.
     """
     missing = [c for c in ("seed", step, metric) if c not in results.columns]
     if missing:
         raise ValueError(f"sweep results lack column(s) {', '.join(missing)}")
     rows = results if config_id is None else results[results["config_id"] == config_id]
-    rows = rows[~pd.isna(rows[metric])]
+    measured = ~pd.isna(rows[metric])
+    empty = sorted(set(rows["seed"]) - set(rows["seed"][measured]))
+    if empty:
+        raise ValueError(f"metric {metric!r} has no value at all in seed {empty[0]}"
+                         + ("" if config_id is None else f" of config {config_id}"))
+    rows = rows[measured]
     if config_id is None and "config_id" in rows:
         names = rows["config_id"].astype(str) + "/seed-" + rows["seed"].astype(str)
     else:
@@ -112,6 +118,11 @@ def sweep_curves(results: pd.DataFrame, *, metric: str, step: str = STEP_COLUMN,
     curves = pd.DataFrame({RUN_COLUMN: names.to_numpy(), STEP_COLUMN: rows[step].to_numpy(),
                            "value": rows[metric].to_numpy()})
     return validate_curves(curves)
+
+
+def rows_without_value(results: pd.DataFrame, *, metric: str) -> int:
+    """Rows of a sweep's results where ``metric`` is NaN (left out by :func:`sweep_curves`)."""
+    return int(pd.isna(results[metric]).sum()) if metric in results else 0
 
 
 def coincidence(first: list, second: list, *, seed=None) -> dict:
@@ -221,7 +232,8 @@ def analyse_sweep(
             distribution = onset_distribution(found, seed=rng)
             distribution.pop("onsets")
             summary_rows.append({"config_id": config, **config_columns, "metric": metric,
-                                 **distribution})
+                                 **distribution,
+                                 "rows_without_value": rows_without_value(rows, metric=metric)})
             if flags:
                 for flag in catastrophe_flags(curves, found, seed=rng):
                     flag_rows.append({"config_id": config, "metric": metric, **flag.as_dict()})
