@@ -13,7 +13,10 @@
    moving region with the circular shift of the significance engine
    (:func:`thomas.information.significance.circular_shift_mi`, masked FFT) -- the batch version of
    the same question, whose memory grows with the video.
-3. Memory (``--memory-minutes``): peak traced memory (tracemalloc) of the stream over synthetic
+3. Calibration (``--null N``): N synthetic videos (``thomas.selfdetect.synthetic_video``, 120 x 90,
+   4 blobs moving on their own schedules, no self blob) of ``--null-duration`` s: the share of
+   tested regions with p <= 0.01, 0.05, 0.1, and the videos with any region in the BH set.
+4. Memory (``--memory-minutes``): peak traced memory (tracemalloc) of the stream over synthetic
    640 x 480 video (analysed at 320 x 240) for 1 minute and for the given number of minutes.
 
 Run:  flock /tmp/thomas-heavy.lock .venv/bin/python benchmarks/selfdetect_video.py --runs runs/video/s100 ...
@@ -150,6 +153,21 @@ def speed(video: Path, commands: pd.DataFrame, repeats: int = 2) -> dict:
             "same_decision_share": agree, "stream_self": int(stream_flags.sum()), "reference_self": int(flags.sum())}
 
 
+def calibration(n_videos: int, duration_s: float, first_seed: int = 1000) -> dict:
+    p_values, any_false = [], 0
+    for seed in range(first_seed, first_seed + n_videos):
+        video = synthetic_video(seed, width=120, height=90, duration_s=duration_s, n_self=0, n_other=4,
+                                blob_px=10, travel_px=6)
+        results = RegionSelfDetector(motion=RegionMotion(patch_px=5), cleanup=False).fit(
+            video.frames(), video.command_times_s, video.fps).results_
+        p_values.append(results.p_value[results.tested])
+        any_false += bool(results.bh_mask.any())
+    p = np.concatenate(p_values)
+    interval = binomtest(any_false, n_videos).proportion_ci()
+    return {"regions": int(p.size), **{f"P(p<={a:g})": round(float(np.mean(p <= a)), 4) for a in (0.01, 0.05, 0.1)},
+            "videos_with_any_false": f"{any_false}/{n_videos} [{interval.low:.3f}, {interval.high:.3f}]"}
+
+
 def memory(minutes: float) -> dict:
     out = {}
     for length in (1.0, minutes):
@@ -171,6 +189,8 @@ def main() -> None:
     parser.add_argument("--runs", nargs="*", default=[], help="folders of thomas babble --record-video")
     parser.add_argument("--no-speed", action="store_true")
     parser.add_argument("--memory-minutes", type=float, default=0.0, help="0: skip the memory benchmark")
+    parser.add_argument("--null", type=int, default=0, help="synthetic null videos for the calibration")
+    parser.add_argument("--null-duration", type=float, default=30.0)
     args = parser.parse_args()
     runs = [Path(r) for r in args.runs]
     if runs:
@@ -186,6 +206,8 @@ def main() -> None:
         print(f"runs meeting the goal: {met}/{len(table)} [{interval.low:.2f}, {interval.high:.2f}]")
         if not args.no_speed:
             print("\nspeed:", speed(runs[0] / "video.mp4", pd.read_csv(runs[0] / "commands.csv")))
+    if args.null > 0:
+        print("\ncalibration:", calibration(args.null, args.null_duration))
     if args.memory_minutes > 0:
         print("\nmemory:", memory(args.memory_minutes))
 
