@@ -311,7 +311,8 @@ class RegionSelfDetector:
         if new.size:
             needed = self._n_rows + new.size
             if needed > self._moved.shape[0]:
-                grown = np.zeros((max(needed, 2 * self._moved.shape[0]), *self._moved.shape[1:]), dtype=np.int32)
+                capacity = min(max(needed, 2 * self._moved.shape[0]), self._row_of.size)
+                grown = np.zeros((capacity, *self._moved.shape[1:]), dtype=np.int32)
                 grown[: self._n_rows] = self._moved[: self._n_rows]
                 self._moved = grown
             self._row_of[new] = np.arange(self._n_rows, needed)
