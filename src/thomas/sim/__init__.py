@@ -4,7 +4,9 @@
 generated doorbell panel (``panel``) and wraps it with named accessors (:class:`World`);
 ``camera`` renders, projects and tests the line of sight; ``push`` and ``kinematics`` execute
 behaviour vectors; ``audio`` is the microphone and buzzer detector; ``babbling`` the
-motor-babbling process (schedules, moves); ``markers`` the colour palette and roles.  The
+motor-babbling process (schedules, moves); ``markers`` the colour palette and roles;
+``realistic_panel``, ``lookalike``, ``texture`` and ``lighting`` the ``realistic`` panel family
+and its parts; ``gallery`` renders a family's panels.  The
 modules import without MuJoCo; building a :class:`World` needs it.  See ``docs/world.md``.
 
 ::
@@ -16,7 +18,7 @@ from thomas.sim.audio import AUDIO_RATE_HZ, BuzzerDetector, synthesize_push_audi
 from thomas.sim.babbling import Babbler, MinJerkMove, draw_command_times
 from thomas.sim.camera import IMAGE_HEIGHT, IMAGE_WIDTH, EyeCamera, RenderContextError
 from thomas.sim.markers import Marker, marker_set
-from thomas.sim.panel import ButtonSpec, PanelSpec, generate_panel
+from thomas.sim.panel import ButtonSpec, PanelPose, PanelSpec, available_panel_families, generate_panel
 from thomas.sim.push import BEHAVIOUR_DIM, PushController, PushTrace
 from thomas.sim.world import JOINTS, World, build_world_xml
 
@@ -31,6 +33,8 @@ __all__ = [
     "PanelSpec",
     "ButtonSpec",
     "generate_panel",
+    "available_panel_families",
+    "PanelPose",
     "PushController",
     "PushTrace",
     "BEHAVIOUR_DIM",
