@@ -190,3 +190,55 @@ def test_live_buttons_ring_under_the_arm_and_dead_ones_never_do():
         assert truth.live.any() and (truth.lookalike & truth.reachable).any()
         assert not (truth.live & truth.lookalike).any()  # look-alikes are non-functional by construction
         env.close()
+
+
+# --- command line: thomas panels, --panel-family ---------------------------------------------------
+
+
+@pytest.mark.parametrize(
+    ("text", "seeds"), [("0-3", [0, 1, 2, 3]), ("5", [5]), ("2,9", [2, 9]), ("0-1, 7", [0, 1, 7])])
+def test_seed_ranges(text, seeds):
+    from thomas.sim.gallery import parse_seed_range
+
+    assert parse_seed_range(text) == seeds
+
+
+@pytest.mark.parametrize(
+    ("arguments", "message"),
+    [
+        (["panels", "--family", "fancy"], "--family: unknown panel family 'fancy'; valid: classic, realistic"),
+        (["panels", "--seeds", "3-1"], "--seeds"),
+        (["panels", "--seeds", "a-b"], "--seeds"),
+        (["panels", "--seeds", "0-99"], "at most 64 panels"),
+        (["panels", "--columns", "0"], "--columns"),
+        (["buttons", "--panel-family", "fancy"], "--panel-family: unknown panel family 'fancy'"),
+        (["demo", "--panel-family", "fancy"], "--panel-family: unknown panel family 'fancy'"),
+    ],
+)
+def test_bad_family_options_are_exit_2_before_any_work(tmp_path, arguments, message):
+    from typer.testing import CliRunner
+
+    from cli_contract import error_line
+    from thomas.cli import app
+    from thomas.errors import EXIT_BAD_INPUT
+
+    out = tmp_path / ("gallery.png" if arguments[0] == "panels" else "run")
+    result = CliRunner().invoke(app, [*arguments, "--out", str(out)])
+    assert result.exit_code == EXIT_BAD_INPUT
+    assert message in error_line(result)
+    assert not out.exists()
+
+
+def test_panels_command_writes_the_gallery(tmp_path):
+    pytest.importorskip("mujoco")
+    from PIL import Image
+    from typer.testing import CliRunner
+
+    from thomas.cli import app
+
+    out = tmp_path / "gallery.png"
+    result = CliRunner().invoke(app, ["panels", "--family", "realistic", "--seeds", "0,1", "--columns", "2",
+                                      "--out", str(out)])
+    assert result.exit_code == 0, result.output
+    width, height = Image.open(out).size
+    assert width > height > 100
