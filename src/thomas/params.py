@@ -39,6 +39,7 @@ __all__ = [
     "MAX_SEED",
     "Optional",
     "Real",
+    "Refused",
     "Seed",
     "check",
     "refuse",
