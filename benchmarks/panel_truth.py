@@ -21,7 +21,7 @@ os.environ.setdefault("MUJOCO_GL", "egl")
 import numpy as np  # noqa: E402
 
 from thomas.buttons import make_doorbell_env  # noqa: E402
-from thomas.buttons import truth as truth_module  # noqa: E402
+from thomas.buttons.truth import clear_truth_cache, patch_truth  # noqa: E402
 from thomas.sim.panel import available_panel_families  # noqa: E402
 
 N_BASELINE_PUSHES = 5
@@ -38,12 +38,12 @@ def main() -> None:
         for seed in range(args.first_seed, args.first_seed + args.panels):
             env = make_doorbell_env(seed, panel_family=family)
             env.reset(seed=0)
-            truth_module._CACHE.clear()
+            clear_truth_cache()
             start = time.perf_counter()
-            truth = truth_module.patch_truth(env)
+            truth = patch_truth(env)
             truth_s.append(time.perf_counter() - start)
             start = time.perf_counter()
-            truth_module.patch_truth(env)
+            patch_truth(env)
             cached_s.append(time.perf_counter() - start)
             for _ in range(N_BASELINE_PUSHES):
                 behaviour = rng.uniform(-1, 1, 4)

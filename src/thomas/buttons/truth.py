@@ -33,10 +33,12 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from thomas.sim.camera import RAY_GEOM_GROUPS
 from thomas.sim.panel import PanelSpec, panel_elements
+from thomas.sim.push import PRE_PRESS_CENTRE_R_M
 from thomas.vision.features import PATCH_SIZE_PX
 
-__all__ = ["PatchTruth", "patch_truth", "press_rings", "PROBE_RADIUS_M"]
+__all__ = ["PatchTruth", "patch_truth", "press_rings", "clear_truth_cache", "PROBE_RADIUS_M"]
 
 #: Probe: radius of the robot's finger pad (m, ``sim/assets/arm.xml``), start distance before the
 #: target point and overtravel beyond it along the push line (m), push speed (m/s), servo
@@ -196,12 +198,15 @@ def _patch_rays(camera) -> np.ndarray:
 def _reachable_line(controller, points_m: np.ndarray) -> np.ndarray:
     """(n,) bool: the push line through each point is a behaviour inside the box (docstring, 2)."""
     azimuth = np.arctan2(points_m[:, 1], points_m[:, 0])
-    from thomas.sim.push import PRE_PRESS_CENTRE_R_M
-
     shoulder, elbow = controller.geometry.level_ik(np.full(len(points_m), PRE_PRESS_CENTRE_R_M), points_m[:, 2])
     joints = np.stack([azimuth, shoulder, elbow], axis=1) - controller.centre
     behaviour = np.linalg.solve(controller.synergies, joints.T).T
     return np.all(np.isfinite(behaviour) & (np.abs(behaviour) <= 1.0), axis=1)
+
+
+def clear_truth_cache() -> None:
+    """Forget every cached :class:`PatchTruth` (benchmarks time the first call)."""
+    _CACHE.clear()
 
 
 def patch_truth(env) -> PatchTruth:
@@ -231,7 +236,7 @@ def patch_truth(env) -> PatchTruth:
     n = len(directions)
     hit_geom = np.full(n, -1, dtype=np.int32)
     distance = np.full(n, -1.0)
-    groups = np.array([1, 1, 1, 1, 0, 0], dtype=np.uint8)  # markers and sites' groups 4-5 are not surfaces
+    groups = np.array(RAY_GEOM_GROUPS, dtype=np.uint8)  # the eye's line of sight: markers do not block
     mujoco.mj_multiRay(world.model, world.data, origin, np.ascontiguousarray(directions).ravel(), groups, 1, -1,
                        hit_geom, distance, None, n, mujoco.mjMAXVAL)
     hit = hit_geom >= 0

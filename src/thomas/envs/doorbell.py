@@ -32,9 +32,11 @@ state and the tracked fingertip at the deepest press, the press frame, and an
 ``/thomas/audio_events`` message per push (detected events, the verdict and the ground
 truth).  The file is complete once the env is closed.
 
-Ground-truth masks for evaluation: :meth:`DoorbellPanelEnv.functional_mask` (pixels of caps
-visible in the observation), :meth:`DoorbellPanelEnv.button_mask` (caps and housings) and
-:meth:`DoorbellPanelEnv.board_mask` (the whole panel: board, housings, caps).
+Ground-truth masks for evaluation: :meth:`DoorbellPanelEnv.functional_mask` (pixels of live caps
+visible in the observation), :meth:`DoorbellPanelEnv.button_mask` (live caps and housings) and
+:meth:`DoorbellPanelEnv.board_mask` (the whole panel: board, housings, caps).  The physics truth
+of every patch (does a press there ring, is it a look-alike, is it reachable) is
+:func:`thomas.buttons.truth.patch_truth`.
 The episode never terminates; pass ``max_episode_steps`` to ``gymnasium.make`` to truncate.
 """
 
