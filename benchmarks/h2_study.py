@@ -36,17 +36,19 @@ from scipy.special import expit
 ROOT = Path(__file__).resolve().parents[1]
 STUDY = ROOT / "docs" / "study" / "buttons-h2"
 STEP = "training_pushes"
-REPRESENTATION = {"h_m_given_v_bits": "fall", "auc_mean": "rise"}
+HMV = "h_m_given_v_image_bits"
+"""H(M|V) over every image patch, as registered (named ``h_m_given_v_bits`` in the runs recorded for
+the registered study, before the rename; a coverage measure: docs/research-question.md)."""
+REPRESENTATION = {HMV: "fall", "auc_mean": "rise"}
 BEHAVIOUR = {"success_rate": "rise"}
 """Measures and their registered directions."""
-PAIRS = [("h_m_given_v_bits", "success_rate"), ("auc_mean", "success_rate"),
-         ("h_m_given_v_bits", "auc_mean")]
+PAIRS = [(HMV, "success_rate"), ("auc_mean", "success_rate"), (HMV, "auc_mean")]
 """(first, second): lag = time(second) - time(first)."""
 CONTROL_CURVES = 200
 CONTROL_SAMPLING = {  # measure -> (points, noise, noise options), as registered
     "success_rate": (20, "binomial", {"trials": 10}),
     "auc_mean": (20, "gaussian", {}),
-    "h_m_given_v_bits": (100, "ar1", {"phi": 0.9}),
+    HMV: (100, "ar1", {"phi": 0.9}),
 }
 POST_HOC_CONTROLS = {  # added after the first results, not registered: success rose to a ceiling
     "success_rate (levels 0.3 -> 1.0, post hoc)": (20, "binomial", {"trials": 10, "low": 0.3, "high": 1.0}),
