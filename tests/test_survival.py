@@ -58,3 +58,17 @@ def test_kaplan_meier_rejects_bad_input():
         kaplan_meier([1, 2], [True])
     with pytest.raises(InputError):
         kaplan_meier([1, np.inf], [True, False])
+
+
+def test_median_interval_covers_the_true_median_with_censoring():
+    # exponential event times (median ln 2), independent uniform censoring: ~25 % censored
+    rng = np.random.default_rng(5)
+    covered, datasets = 0, 300
+    for _ in range(datasets):
+        event = rng.exponential(1.0, 40)
+        censor = rng.uniform(0.0, 4.0, 40)
+        fit = kaplan_meier(np.minimum(event, censor), event <= censor)
+        low = fit.median_lower if fit.median_lower is not None else np.inf
+        high = fit.median_upper if fit.median_upper is not None else np.inf
+        covered += low <= math.log(2) <= high
+    assert 0.90 <= covered / datasets <= 0.99, covered
