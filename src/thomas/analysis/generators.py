@@ -444,7 +444,9 @@ def stochastic_fold(
     rising linearly as in :func:`cusp_fold`. Far from the fold the state relaxes quickly; as
     ``alpha`` approaches it the restoring force vanishes, so the fluctuations' variance and lag-1
     autocorrelation rise before the jump (the signal :mod:`thomas.analysis.early_warning` tests).
-    The truth onset is the step of the largest rise of the state smoothed over 5 steps.
+    The truth onset is the step of the largest rise of the state smoothed over 5 steps; the truth
+    says there is no transition when the smoothed state has not reached the upper sheet by the
+    end of the run (a short run, a fold crossed late).
 
     Parameters
     ----------
@@ -467,11 +469,15 @@ def stochastic_fold(
         state[i] = current
     smooth = np.convolve(state, np.ones(5) / 5, mode="same")
     jump_index = int(np.argmax(np.diff(smooth[2:-2]))) + 2
+    # A jump happened only if the state reached the upper sheet (above the fold's middle branch)
+    # by the end: a short run, or a fold crossed late, may end still on its way.
+    jumped = bool(smooth[-3] > np.sqrt(splitting / 3.0))
     start, end = _levels(low, high, direction)
     upper = np.sqrt(splitting) + 1.0
     lower = -upper
     clean = start + (end - start) * (state - lower) / (upper - lower)
-    truth = CurveTruth("stochastic_fold", True, jump_index + 0.5, None, direction, noise)
+    truth = CurveTruth("stochastic_fold", jumped, jump_index + 0.5 if jumped else None, None,
+                       direction, noise)
     return add_noise(clean, noise, rng, **noise_options), truth
 
 

@@ -179,6 +179,9 @@ def _buttons_settings(config: dict, seed: int):
         raise refuse("window", f"an integer in [1, n_pushes = {n_pushes}]", window)
     if every > n_pushes:
         raise refuse("checkpoint_every", f"0 or an integer in [1, n_pushes = {n_pushes}]", every)
+    if options["panel_seed"] in options["novel_panel_seeds"]:
+        raise refuse("novel_panel_seeds", f"panels other than panel_seed = {options['panel_seed']}",
+                     list(options["novel_panel_seeds"]))
     checkpoints = tuple(range(every, n_pushes + 1, every)) if every else ()
     settings = ButtonsConfig(**options, seed=int(seed), checkpoints=checkpoints,
                              n_eval_pushes=eval_pushes if every else 0)
