@@ -242,3 +242,19 @@ def test_panels_command_writes_the_gallery(tmp_path):
     assert result.exit_code == 0, result.output
     width, height = Image.open(out).size
     assert width > height > 100
+
+
+def test_board_mask_covers_the_look_alikes_and_the_button_mask_only_live_buttons():
+    mujoco = pytest.importorskip("mujoco")
+    from thomas.buttons.config import make_doorbell_env
+
+    env = make_doorbell_env(3, panel_family="realistic")
+    env.reset(seed=0)
+    base = env.unwrapped
+    ids = base.camera.segmentation()
+    wall = mujoco.mj_name2id(base.world.model, mujoco.mjtObj.mjOBJ_GEOM, "back_wall")
+    lookalike = np.isin(ids, base.world.lookalike_geom_ids)
+    assert lookalike.sum() > 500
+    assert base.board_mask()[lookalike].all() and not base.button_mask()[lookalike].any()
+    assert not base.board_mask()[np.isin(ids, [-1, wall])].any()
+    env.close()

@@ -34,7 +34,7 @@ truth).  The file is complete once the env is closed.
 
 Ground-truth masks for evaluation: :meth:`DoorbellPanelEnv.functional_mask` (pixels of live caps
 visible in the observation), :meth:`DoorbellPanelEnv.button_mask` (live caps and housings) and
-:meth:`DoorbellPanelEnv.board_mask` (the whole panel: board, housings, caps).  The physics truth
+:meth:`DoorbellPanelEnv.board_mask` (the panel's front: board, housings, caps, look-alikes).  The physics truth
 of every patch (does a press there ring, is it a look-alike, is it reachable) is
 :func:`thomas.buttons.truth.patch_truth`.
 The episode never terminates; pass ``max_episode_steps`` to ``gymnasium.make`` to truncate.
@@ -127,7 +127,8 @@ class DoorbellPanelEnv(gym.Env):
         return self._mask("button")
 
     def board_mask(self) -> np.ndarray:
-        """(480, 640) bool: pixels of the panel -- board, housings or caps -- visible in the observation."""
+        """(480, 640) bool: pixels of the panel's front -- board, housings, caps, look-alikes -- visible in
+        the observation."""
         return self._mask("board")
 
     def _mask(self, kind: str) -> np.ndarray:
@@ -136,7 +137,8 @@ class DoorbellPanelEnv(gym.Env):
             ids = self.camera.segmentation()
             caps = np.isin(ids, self.world.cap_geom_ids)
             buttons = caps | np.isin(ids, self.world.housing_geom_ids)
-            self._masks = {"functional": caps, "button": buttons, "board": buttons | (ids == self.world.board_geom_id)}
+            board = np.isin(ids, self.world.panel_geom_ids)  # board, buttons and look-alikes
+            self._masks = {"functional": caps, "button": buttons, "board": board}
             for mask in self._masks.values():
                 mask.setflags(write=False)
         return self._masks[kind]
