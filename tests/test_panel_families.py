@@ -40,6 +40,26 @@ def test_registry_names_the_families_and_refuses_unknown_ones():
         generate_panel(0, "fancy")
 
 
+#: SHA-256 of the world MJCF (``build_world_xml(panel=generate_panel(seed))``) of classic panels as
+#: the generator made them before panel families existed (commit 14096c6): classic must stay the
+#: same world, so that runs on it reproduce push for push.
+CLASSIC_WORLD_SHA256 = {
+    0: "bae2551eb0569fd74bf076ce283848c4fa595da70b174436f0aa82bacb76af53",
+    5: "ad75f314bd0c17bff3d3423431d8f7004c4afa57ab914d89c9fb6f6ddfd5db47",
+    1001: "67f92c547986a6139e3c8403a036a77d4215b0eb7ffd58fb199a641f1189055e",
+}
+
+
+@pytest.mark.parametrize("seed", sorted(CLASSIC_WORLD_SHA256))
+def test_classic_world_is_the_one_from_before_the_families(seed):
+    import hashlib
+
+    from thomas.sim.world import build_world_xml
+
+    xml = build_world_xml(panel=generate_panel(seed, "classic"))
+    assert hashlib.sha256(xml.encode()).hexdigest() == CLASSIC_WORLD_SHA256[seed]
+
+
 @pytest.mark.parametrize("seed", [0, 7, 1001])
 def test_classic_is_the_default_and_has_nothing_new(seed):
     panel = generate_panel(seed, "classic")
