@@ -41,7 +41,7 @@ def test_registry_names_the_families_and_refuses_unknown_ones():
 
 
 #: SHA-256 of the world MJCF (``build_world_xml(panel=generate_panel(seed))``) of classic panels as
-#: the generator made them before panel families existed (commit 14096c6): classic must stay the
+#: the generator made them before panel families existed: classic must stay the
 #: same world, so that runs on it reproduce push for push.
 CLASSIC_WORLD_SHA256 = {
     0: "bae2551eb0569fd74bf076ce283848c4fa595da70b174436f0aa82bacb76af53",
