@@ -257,7 +257,7 @@ def _generator_options(draw, kind: str) -> dict:
     options = {"n_steps": n_steps}
     bounded = {"sd": st.floats(0, 0.3), "phi": st.floats(-0.99, 0.99),
                "trials": st.integers(1, 100),
-               "splitting": st.floats(1e-3, 2.0), "fold_fraction": st.floats(0.01, 0.99),
+               "splitting": st.floats(0.25, 2.0), "fold_fraction": st.floats(0.01, 0.99),
                "dynamic_sd": st.floats(0, 0.2), "relaxation": st.floats(1e-3, 0.3),
                "onset": st.floats(0, n_steps - 1), "width": st.floats(0.05, n_steps - 1),
                "tau": st.floats(0.1, 1e6), "exponent": st.floats(0.01, 5), "offset": st.floats(0.01, 1e3)}

@@ -148,6 +148,9 @@ def _levels(low, high, direction):
 
 
 DIRECTIONS = ("rise", "fall")
+MIN_SPLITTING = 0.25
+"""Smallest splitting factor ``beta`` of the folds: the jump, ``sqrt(3 beta)`` in state units, is
+then over four times the largest state noise (below it a "jump" is a smooth crossing)."""
 MAX_SPLITTING = 2.0
 """Largest splitting factor ``beta`` of the folds (the stochastic fold's Euler step stays stable)."""
 MAX_RELAXATION = 0.3
@@ -165,9 +168,9 @@ CURVE_PARAMETERS = {
     "exponential": {"tau": Optional(_POSITIVE), **_LEVELS},
     "power": {"exponent": Optional(_POSITIVE), "offset": _POSITIVE, **_LEVELS},
     "linear": dict(_LEVELS),
-    "cusp_fold": {"splitting": Real(0.0, MAX_SPLITTING, closed="right"),
+    "cusp_fold": {"splitting": Real(MIN_SPLITTING, MAX_SPLITTING),
                   "fold_fraction": _FOLD_FRACTION, **_LEVELS},
-    "stochastic_fold": {"splitting": Real(0.0, MAX_SPLITTING, closed="right"),
+    "stochastic_fold": {"splitting": Real(MIN_SPLITTING, MAX_SPLITTING),
                         "fold_fraction": _FOLD_FRACTION,
                         "dynamic_sd": Real(0.0, MAX_DYNAMIC_SD),
                         "relaxation": Real(0.0, MAX_RELAXATION, closed="right"), **_LEVELS},
