@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import functools
 import math
 import time
 from collections.abc import Callable
@@ -121,7 +122,7 @@ def _push(env, behaviour):
 def run_buttons(
     config: ButtonsConfig,
     *,
-    env_factory: Callable[[int], object] = make_doorbell_env,
+    env_factory: Callable[[int], object] | None = None,
     progress: Callable[[int, int], None] | None = None,
     novel_panels: list[NovelPanel] | None = None,
 ) -> ButtonsResult:
@@ -130,8 +131,9 @@ def run_buttons(
     Parameters
     ----------
     config : ButtonsConfig
-    env_factory : callable, default :func:`make_doorbell_env`
-        ``env_factory(panel_seed)`` -> a Gymnasium env with the doorbell interface.
+    env_factory : callable, optional
+        ``env_factory(panel_seed)`` -> a Gymnasium env with the doorbell interface; default
+        :func:`make_doorbell_env` with ``config.panel_family``.
     progress : callable, optional
         Called as ``progress(done, total)`` after every push (training and evaluation).
     novel_panels : list of NovelPanel, optional
@@ -142,6 +144,8 @@ def run_buttons(
     -------
     ButtonsResult
     """
+    if env_factory is None:
+        env_factory = functools.partial(make_doorbell_env, panel_family=config.panel_family)
     seeds = np.random.SeedSequence([config.seed, config.panel_seed])
     train_seq, eval_seq, env_seq = seeds.spawn(3)
     train_rng = np.random.default_rng(train_seq)
