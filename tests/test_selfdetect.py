@@ -145,7 +145,7 @@ def test_bad_options_raise():
         DelayBinning(bin_width_s=0.5, cap_s=0.1)
     with pytest.raises(ValueError, match="circular-shift"):
         make_test("bogus")
-    assert set(TESTS) == {"circular-shift", "schedule-redraw", "g-test", "p-star", "transfer-entropy"}
+    assert set(TESTS) == {"gap-permutation", "circular-shift", "schedule-redraw", "g-test", "p-star", "transfer-entropy"}
 
 
 # -------------------------------------------------------------------------------- detector

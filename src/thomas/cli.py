@@ -277,7 +277,9 @@ def main(
 
 # --- self-detection (issue 4): selfdetect, babble ---------------------------------------------
 
-_SELFDETECT_TESTS = ("circular-shift", "schedule-redraw", "g-test", "p-star", "transfer-entropy")
+_SELFDETECT_TESTS = ("gap-permutation", "circular-shift", "schedule-redraw", "g-test", "p-star")
+"""``--test`` choices of ``selfdetect`` and ``babble``: each within alpha on the null benchmark of
+``docs/selfdetect.md`` except ``g-test``, the iid baseline (transfer entropy was not: left out)."""
 MAX_SIMULATED_S = BUDGET.simulated_s
 """Longest simulated babbling (``--duration``, ``--babbling-s``): one day of robot time."""
 MAX_FPS = BUDGET.fps
@@ -373,11 +375,13 @@ def _selfdetect_report(detector, *, as_json: bool, source: dict) -> None:
 def selfdetect(
     commands: str = typer.Argument(..., help="commands.csv (t,joint,target), or an .mcap file / ROS 2 bag."),
     tracks: str = typer.Argument(None, help="tracks.csv (t,feature,x,y); not needed for .mcap / bags."),
-    test: str = typer.Option("circular-shift", "--test",
-                             help="circular-shift | schedule-redraw | g-test | p-star | transfer-entropy "
-                             "(g-test and transfer-entropy are not within alpha on autocorrelated "
-                             "frames: for comparison; see docs/selfdetect.md)."),
-    alpha: float = typer.Option(0.05, "--alpha", help="False discovery rate (Benjamini-Hochberg)."),
+    test: str = typer.Option("gap-permutation", "--test",
+                             help="gap-permutation (default: anytime-valid, needs no law) | schedule-redraw "
+                             "(anytime-valid, with --law) | circular-shift | p-star | g-test (the iid "
+                             "baseline: not within alpha on autocorrelated frames; see docs/selfdetect.md)."),
+    alpha: float = typer.Option(0.05, "--alpha", help="Error level: P(any false self) for gap-permutation and "
+                                "schedule-redraw; the false discovery rate (bh) or family-wise error (holm) "
+                                "of the others."),
     correction: str = typer.Option("bh", "--correction", help="bh (FDR) | holm (family-wise error)."),
     as_json: bool = typer.Option(False, "--json", help="Print JSON instead of a table."),
     plot: str = typer.Option(None, "--plot", help="Draw evidence over time (Fig. 4c) to this image file."),
@@ -427,6 +431,10 @@ def selfdetect(
     if mask is not None:
         raise InputError("--mask is for video input (a video file or --image-topic)", option="--mask")
     _check_recording_sources(commands, tracks)
+    if test == "g-test":
+        err_console.print("warning: --test g-test assumes independent frames; on real recordings it calls "
+                          "autocorrelated movers self (the iid baseline, for comparison)", markup=False,
+                          highlight=False, soft_wrap=True)
     if law is not None and test != "schedule-redraw":
         raise InputError("--law is only used by --test schedule-redraw", option="--law")
     schedule_law = None

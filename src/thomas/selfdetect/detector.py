@@ -78,6 +78,12 @@ from thomas.information.significance import (
     resampling_p_values,
 )
 from thomas.selfdetect.delay import efferent_afferent_delay
+from thomas.selfdetect.gap_permutation import (
+    DEFAULT_BLOCK_GAPS,
+    DEFAULT_FIRST_BLOCK_GAPS,
+    DEFAULT_N_PERMUTATIONS as DEFAULT_GAP_PERMUTATIONS,
+    GapPermutationBetting,
+)
 from thomas.selfdetect.schedule import EmpiricalGaps, RenewalLaw, clock_tolerance_s
 from thomas.selfdetect.sequential import (
     DEFAULT_BETS,
@@ -110,6 +116,7 @@ __all__ = [
     "declustered_p_values",
     "exceedance_cluster_size",
     "ScheduleRedrawTest",
+    "GapPermutationTest",
     "GTest",
     "PStarTest",
     "TransferEntropyTest",
@@ -304,8 +311,9 @@ class ScheduleRedrawTest:
                 )
 
     def monitor(self, command_times: np.ndarray, alpha: float, threshold: MovementThreshold,
-                binning: DelayBinning) -> RedrawBetting:
-        """A fresh test martingale for a recording with these command times."""
+                binning: DelayBinning, commands: pd.DataFrame | None = None) -> RedrawBetting:
+        """A fresh test martingale for a recording with these command times (``commands``, the
+        table, is not used: the law re-draws times only)."""
         law = self.law or self.redraw
         if law is None:
             law = EmpiricalGaps.from_times(command_times)
@@ -313,6 +321,57 @@ class ScheduleRedrawTest:
             law, alpha=alpha, threshold=threshold, binning=binning, block_s=self.block_s,
             n_redraws=self.n_redraws, bets=tuple(self.bets), prior_frames=self.prior_frames,
             n_features=self.n_features, seed=self.seed,
+        )
+
+
+@dataclass
+class GapPermutationTest:
+    """The anytime-valid gap-permutation test: no law needed (:mod:`thomas.selfdetect.gap_permutation`).
+
+    Parameters
+    ----------
+    block_gaps : int
+        Command gaps per block (>= 2).
+    first_block_gaps : int
+        Command gaps of the first block (>= 1).
+    n_permutations : int
+        Random (gap order, joint-set order) pairs per block.
+    seed : int
+        Seeds the permutations.
+    bets : tuple of float
+        Bet sizes mixed in the wealth.
+    prior_frames : float
+        Smoothing of the predictive model.
+    n_features : int, optional
+        Features of the Bonferroni split (default: those seen so far).
+    """
+
+    block_gaps: int = DEFAULT_BLOCK_GAPS
+    first_block_gaps: int = DEFAULT_FIRST_BLOCK_GAPS
+    n_permutations: int = DEFAULT_GAP_PERMUTATIONS
+    seed: int = 0
+    bets: tuple[float, ...] = DEFAULT_BETS
+    prior_frames: float = DEFAULT_PRIOR_FRAMES
+    n_features: int | None = None
+    name = "gap-permutation"
+    valid_for_autocorrelated = True
+    sequential = True
+
+    def monitor(self, command_times: np.ndarray, alpha: float, threshold: MovementThreshold,
+                binning: DelayBinning, commands: pd.DataFrame | None = None) -> GapPermutationBetting:
+        """A fresh test martingale; with a ``joint`` column in ``commands``, one model per joint."""
+        sets = None
+        if commands is not None and "joint" in commands.columns:
+            from thomas.selfdetect.joints import command_matrix
+
+            times, _, sets, _ = command_matrix(commands)
+            if not np.array_equal(times, np.asarray(command_times, dtype=np.float64)):
+                sets = None  # the stream's commands are times only
+        return GapPermutationBetting(
+            alpha=alpha, threshold=threshold, binning=binning, block_gaps=self.block_gaps,
+            first_block_gaps=self.first_block_gaps,
+            n_permutations=self.n_permutations, bets=tuple(self.bets), prior_frames=self.prior_frames,
+            n_features=self.n_features, command_sets=sets, seed=self.seed,
         )
 
 
@@ -405,6 +464,7 @@ class TransferEntropyTest(IndependenceTest):
 
 
 TESTS: dict[str, type] = {
+    "gap-permutation": GapPermutationTest,
     "circular-shift": CircularShiftTest,
     "schedule-redraw": ScheduleRedrawTest,
     "g-test": GTest,
@@ -422,7 +482,7 @@ def make_test(test, **options):
     InputError
         For an unknown name (the message lists the valid ones) or bad options.
     """
-    if isinstance(test, (IndependenceTest, ScheduleRedrawTest)):
+    if isinstance(test, (IndependenceTest, ScheduleRedrawTest, GapPermutationTest)):
         return test
     if not isinstance(test, str) or test not in TESTS:
         raise InputError(f"unknown test {test!r}; choose one of {', '.join(sorted(TESTS))}")
@@ -721,6 +781,8 @@ class SelfDetector:
                 raise InputError(f"{name} must be a {kind.__name__}, got {value!r}")
         if self.test == "schedule-redraw":
             self.test_ = ScheduleRedrawTest(law=self.law, seed=int(self.seed))
+        elif self.test == "gap-permutation":
+            self.test_ = GapPermutationTest(seed=int(self.seed))
         else:
             self.test_ = make_test(self.test)
         self.threshold_ = self.threshold or MovementThreshold()
@@ -776,7 +838,8 @@ class SelfDetector:
             law.check_gaps(command_times, tolerance_s=clock_tolerance_s(frames_s))
         self._stream = _Stream()
         if self._sequential:
-            monitor = self.test_.monitor(command_times, float(self.alpha), self.threshold_, self.binning_)
+            monitor = self.test_.monitor(command_times, float(self.alpha), self.threshold_, self.binning_,
+                                         commands=commands)
             monitor.advance(features, frames_s, positions, command_times)
             self._stream.monitor = monitor
         else:
@@ -843,12 +906,12 @@ class SelfDetector:
             if not stream.commands:
                 return None
             if stream.monitor is None:
-                if self.test_.law is None and self.test_.redraw is None:
+                if isinstance(self.test_, ScheduleRedrawTest) and self.test_.law is None and self.test_.redraw is None:
                     raise InputError("a schedule-redraw stream needs the schedule's law (law=...)")
                 stream.monitor = self.test_.monitor(
                     np.asarray(stream.commands), float(self.alpha), self.threshold_, self.binning_
                 )
-            if frame.t < stream.monitor.next_due_s(stream.commands[0]):
+            if frame.t < stream.monitor.next_due_s(stream.commands[0], stream.commands):
                 return None
             features, frames_s, positions = self._grid()
             commands = np.unique(np.asarray(stream.commands))
@@ -890,7 +953,7 @@ class SelfDetector:
         """The schedule law the sequential test was given (None: not sequential, or no law)."""
         if not self._sequential:
             return None
-        return self.test_.law or self.test_.redraw
+        return getattr(self.test_, "law", None) or getattr(self.test_, "redraw", None)
 
     def status(self) -> list[FeatureResult]:
         """Results of the latest test (decisions made so far stay); empty before the first."""

@@ -36,6 +36,15 @@ other joints*.
   commands and independent of the other joints -- true for babbling that picks joints and targets
   independently at random (the synthetic recordings; the simulated world, which commands every
   joint, or with ``joint_probability < 1`` a random subset, with uniform random targets). p-values are ``(k + 1) / (n + 1)``.
+* **Joint j's targets** are also shuffled among the commands that set it (the drive recomputed):
+  exact for the same reason, and the only randomisation left when every command sets one joint
+  (single-joint babbling: no command sets ``j`` together with another joint, so the first
+  permutation moves nothing) or every joint (all-joint babbling: only the sizes of the target
+  changes tell the joints apart).
+* **Commands that set joint j alone** (single-joint babbling): a one-sided binomial test of the
+  number of them after which the feature's net displacement exceeds its movement threshold,
+  against :data:`ALONE_NULL_MOVE_RATE` (an assumption about the null, stated there; not exact).
+  Where both tests run the pair's p-value is ``2 min(p_permutation, p_alone)`` (Bonferroni).
 * **Error control**: Benjamini-Hochberg at ``alpha`` over all (feature, joint) pairs tested
   (:func:`thomas.information.significance.correct`); only features already declared self are
   tested (the others get no joints).
@@ -49,7 +58,7 @@ from __future__ import annotations
 
 import numpy as np
 import pandas as pd
-from scipy.stats import rankdata
+from scipy.stats import binom, rankdata
 
 from thomas.errors import InputError
 from thomas.information.significance import correct
@@ -63,6 +72,10 @@ DEFAULT_N_PERMUTATIONS = 999
 LINEAR_MIN_EXPLAINED = 0.2
 """The linear statistic is used when the other joints' signed changes explain this share of the
 displacements (a Jacobian-like world such as the simulated arm; not random-direction reaches)."""
+ALONE_NULL_MOVE_RATE = 0.1
+"""Commands that set joint ``j`` alone: under "joint j does not move the feature" its net
+displacement over the response window exceeds its movement threshold in at most this share of
+them (jitter alone: the false-move rate, 1%; the rest allows for the tail of an earlier reach)."""
 DELAY_BOOTSTRAP = 10
 """Bootstrap resamples when a delay has to be estimated here (only the point estimate is used)."""
 
@@ -215,7 +228,7 @@ def joint_p_values(
     rng = np.random.default_rng(seed)
     p = np.ones((len(features), len(joints)))
     # one set of permutations per joint, shared by the features
-    permuted = []
+    permuted, permuted_targets = [], []
     for j in range(len(joints)):
         others = np.delete(commanded, j, axis=1).any(axis=1) if len(joints) > 1 else np.ones(times.size, bool)
         eligible = np.flatnonzero(others)
@@ -223,7 +236,13 @@ def joint_p_values(
         if eligible.size > 1:
             shuffled = np.argsort(rng.random((n_permutations, eligible.size)), axis=1)
             index[:, eligible] = eligible[shuffled]
+        # and joint j's targets shuffled among the commands that (after the first step) set it
+        target_index = index.copy()
+        for row in range(n_permutations):
+            setting = np.flatnonzero(commanded[index[row], j])
+            target_index[row, setting] = index[row, setting[rng.permutation(setting.size)]]
         permuted.append(index)
+        permuted_targets.append(target_index)
     for row, name in enumerate(features):
         k = variables.features.index(name)
         delay = (delays or {}).get(name)
@@ -253,9 +272,11 @@ def joint_p_values(
             )
             vector_residual = vector - signed_design @ np.linalg.lstsq(signed_design, vector, rcond=None)[0]
             index = np.concatenate([np.arange(times.size)[None, :], permuted[j]])  # row 0: as observed
+            target_index = np.concatenate([np.arange(times.size)[None, :], permuted_targets[j]])
             moved_j = commanded[index, j][:, keep]
-            size_stat = _statistic(moved_j, _drive(commanded[index, j], targets[index, j])[:, keep], residual)
-            linear_stat = _explained(_drive(commanded[index, j], targets[index, j], signed=True)[:, keep], vector_residual)
+            permuted_target = np.where(commanded[index, j], targets[target_index, j], np.nan)
+            size_stat = _statistic(moved_j, _drive(commanded[index, j], permuted_target)[:, keep], residual)
+            linear_stat = _explained(_drive(commanded[index, j], permuted_target, signed=True)[:, keep], vector_residual)
             # the linear statistic only where the other joints' signed changes already explain the
             # displacement (decided without joint j, so the choice is the same under permutation)
             explained = 1.0 - (vector_residual**2).sum() / max((vector**2).sum(), 1e-12)
@@ -263,6 +284,12 @@ def joint_p_values(
             if explained >= LINEAR_MIN_EXPLAINED:
                 combined = np.maximum(combined, _standardised(linear_stat))
             p[row, j] = (1.0 + np.sum(combined[1:] >= combined[0] - 1e-12)) / (n_permutations + 1.0)
+            # commands that set joint j alone: does the feature move after them at all?
+            alone = keep & commanded[:, j] & (commanded.sum(axis=1) == 1)
+            if alone.any():
+                moves = int((np.linalg.norm(displacement[alone], axis=1) > variables.threshold_px[k]).sum())
+                p_alone = float(binom.sf(moves - 1, int(alone.sum()), ALONE_NULL_MOVE_RATE))
+                p[row, j] = min(1.0, 2.0 * min(p[row, j], p_alone))
     return joints, p
 
 

@@ -199,8 +199,9 @@ class RedrawBetting:
         """Lag window, seconds."""
         return self.binning.cap_s if self.lag_s is None else float(self.lag_s)
 
-    def next_due_s(self, first_command_s: float) -> float:
-        """When the next block can be scored (seconds), given the first command's time."""
+    def next_due_s(self, first_command_s: float, command_times_s=None) -> float:
+        """When the next block can be scored (seconds), given the first command's time
+        (``command_times_s``, the commands so far, is not needed: blocks are fixed in time)."""
         origin = self._origin if self._origin is not None else float(first_command_s)
         return origin + (self._next_block + 1) * self.block_s + self.lag
 
