@@ -505,3 +505,22 @@ def test_a_numerical_warning_is_one_warning_line_not_a_python_warning(monkeypatc
     lines = [line for line in shown.getvalue().splitlines() if line.strip()]
     assert len(lines) == 1 and lines[0].startswith("warning: 2 numerical warning(s)"), lines
     assert python_stderr.getvalue() == ""
+
+
+@pytest.mark.parametrize("args, start", [
+    (["selfdetect", "c.csv", "t.csv", "--alpha", "abc"], "error: --alpha: "),
+    (["sweep", "run", "synthetic_curve", "--out", "never", "--seeds", "abc"], "error: --seeds: "),
+    (["phase", "detect", "--bootstrap", "x", "c.csv"], "error: --bootstrap: "),
+    (["sweep", "run", "synthetic_curve", "--bogus"], "error: No such option: --bogus"),
+    (["phase", "detect"], "error: Missing argument 'curves'"),
+])
+def test_a_usage_error_is_one_error_line_naming_the_option(args, start):
+    result = runner.invoke(app, args)
+    assert result.exit_code == EXIT_BAD_INPUT
+    line = error_line(result)
+    assert line.startswith(start) and line.endswith("--help)"), line
+
+
+def test_a_bare_group_still_shows_its_help():
+    result = runner.invoke(app, ["sweep"])
+    assert "Usage: thomas sweep" in result.output and "error:" not in result.output
