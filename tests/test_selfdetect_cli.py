@@ -154,3 +154,33 @@ def test_bad_law_exit_2(recording_files):
                                  "--test", "schedule-redraw", "--law", "uniform:2"])
     assert result.exit_code == 2
     assert "uniform:MIN,MAX" in result.output
+
+
+def test_default_test_needs_no_law_and_reports_decision_times(recording_files):
+    folder, recording = recording_files
+    result = runner.invoke(app, ["selfdetect", str(folder / "commands.csv"), str(folder / "tracks.csv"), "--json"])
+    assert result.exit_code == 0, result.output
+    payload = json.loads(result.stdout)
+    assert payload["test"] == "gap-permutation"
+    for entry in payload["features"]:
+        assert (entry["decided_at_s"] is not None) == bool(entry["self"])
+
+
+def test_transfer_entropy_is_not_offered(recording_files):
+    folder, _ = recording_files
+    result = runner.invoke(app, ["selfdetect", str(folder / "commands.csv"), str(folder / "tracks.csv"),
+                                 "--test", "transfer-entropy"])
+    assert result.exit_code == 2
+    assert "unknown --test 'transfer-entropy'" in result.output
+
+
+def test_g_test_warns_once_on_stderr_that_it_is_the_iid_baseline(recording_files):
+    folder, _ = recording_files
+    result = runner.invoke(app, ["selfdetect", str(folder / "commands.csv"), str(folder / "tracks.csv"),
+                                 "--test", "g-test", "--json"])
+    assert result.exit_code == 0, result.output
+    warnings = [line for line in result.stderr.splitlines() if line.startswith("warning:")]
+    assert len(warnings) == 1 and "iid baseline" in warnings[0]
+    json.loads(result.stdout)  # stdout stays clean JSON
+    plain = runner.invoke(app, ["selfdetect", str(folder / "commands.csv"), str(folder / "tracks.csv"), "--json"])
+    assert "warning:" not in plain.stderr
