@@ -20,6 +20,7 @@ import json
 import math
 import re
 import warnings
+from pathlib import Path
 
 import numpy as np
 import pandas as pd
@@ -524,3 +525,15 @@ def test_a_usage_error_is_one_error_line_naming_the_option(args, start):
 def test_a_bare_group_still_shows_its_help():
     result = runner.invoke(app, ["sweep"])
     assert "Usage: thomas sweep" in result.output and "error:" not in result.output
+
+
+@pytest.mark.skipif(not Path("/proc/self").is_dir(), reason="needs Linux /proc and /sys")
+@pytest.mark.parametrize("args", [
+    ["buttons", "--out", "/proc/thomas-out"],
+    ["sweep", "run", "synthetic_curve", "--out", "/sys/thomas-out"],
+    ["phase", "detect", "never-read.csv", "--plot", "/proc/thomas.png"],
+])
+def test_outputs_under_proc_or_sys_are_refused_up_front_even_as_root(args):
+    result = runner.invoke(app, args)
+    assert result.exit_code == EXIT_BAD_INPUT
+    assert "a kernel interface where no output can be written" in error_line(result)
