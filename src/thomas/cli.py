@@ -582,6 +582,15 @@ def buttons(
         None, "--refine",
         help="Candidates drawn around the best-scoring ones per decision (>= 0; default 100 with "
              "--landing distribution, 0 with point)."),
+    change: list[str] = typer.Option(
+        [], "--change",
+        help="World change PUSH:WHAT after PUSH training pushes (repeatable): panel=SEED, move=DX,DY "
+             "(pixels), lights=off|on|LEVEL, forget=visual|memory|forward."),
+    robot_from: str = typer.Option(
+        None, "--robot-from", help="Start from the robot (learned models) saved in this run folder."),
+    checkpoints_option: str = typer.Option(
+        None, "--checkpoints",
+        help="Training pushes at which to evaluate, comma-separated (default 25,50,100,150,200 and the last)."),
 ) -> None:
     """Learn to detect and press doorbell buttons (seed Figs. 5-8); writes Parquet + figures."""
     from pathlib import Path
@@ -630,6 +639,21 @@ def buttons(
     if panel_family not in available_panel_families():
         raise InputError(f"--panel-family: unknown panel family {panel_family!r}; valid: "
                          f"{', '.join(available_panel_families())}")
+    from thomas.buttons.changes import parse_change
+
+    changes = tuple(parse_change(text) for text in change)
+    late = [c.text for c in changes if c.push > pushes]
+    if late:
+        raise InputError(f"--change {late[0]}: the run has only {pushes} training pushes (--pushes)")
+    chosen_checkpoints = None
+    if checkpoints_option is not None:
+        try:
+            chosen_checkpoints = {int(v) for v in checkpoints_option.split(",") if v.strip()}
+        except ValueError:
+            raise InputError(f"--checkpoints: expected comma-separated integers; got {checkpoints_option!r}") \
+                from None
+        if not chosen_checkpoints or min(chosen_checkpoints) < 0 or max(chosen_checkpoints) > pushes:
+            raise InputError(f"--checkpoints must be integers in 0 .. --pushes ({pushes}); got {checkpoints_option!r}")
     _check_output_folder("--out", out)
     require_extra("sim", "thomas buttons")
     from thomas.buttons.figures import write_figures
@@ -639,9 +663,14 @@ def buttons(
         run_buttons,
         save_result,
     )
+    from thomas.buttons.robot import load_robot
+
+    robot = None if robot_from is None else load_robot(robot_from)
 
     try:
         checkpoints = tuple(sorted({c for c in DEFAULT_CHECKPOINTS if c <= pushes} | {pushes}))
+        if chosen_checkpoints is not None:
+            checkpoints = tuple(sorted(chosen_checkpoints))
         config = ButtonsConfig(strategy=strategy, n_pushes=pushes, seed=seed, panel_seed=panel_seed,
                                n_candidates=candidates, smoothing=smoothing, checkpoints=checkpoints,
                                n_eval_pushes=eval_pushes, push_depth=None if random_depth else 1.0,
@@ -657,7 +686,8 @@ def buttons(
                   TimeRemainingColumn(), console=err_console) as bar:
         task = bar.add_task(f"{strategy}, seed {seed}", total=None)
         result = run_buttons(config, env_factory=partial(make_doorbell_env, panel_family=panel_family),
-                             progress=lambda done, total: bar.update(task, completed=done, total=total))
+                             progress=lambda done, total: bar.update(task, completed=done, total=total),
+                             changes=changes, robot=robot)
     folder = Path(out)
     paths = save_result(result, folder)
     figures = write_figures(folder)

@@ -19,7 +19,7 @@ from thomas.learning.memory import (
     VisuospatialMemory,
 )
 from thomas.learning.visual_model import VisualModel
-from thomas.vision.features import PATCH_SIZE_PX
+from thomas.vision.features import PATCH_SIZE_PX, patch_features
 
 __all__ = [
     "ButtonLearner",
@@ -27,6 +27,10 @@ __all__ = [
     "PRIOR_VISUAL_BUZZER",
     "RELIABLE_MIN_BUZZER_PRESSES",
     "RELIABLE_MIN_BUZZER_FRACTION",
+    "APPEARANCE_CHANGE_THRESHOLD",
+    "APPEARANCE_FEATURES",
+    "DARK_PIXEL_LEVEL",
+    "MODELS",
 ]
 
 MIN_FORWARD_MODEL_SAMPLES = 5
@@ -43,6 +47,19 @@ LWPR_INIT_D = 25.0
 """Initial receptive-field metric of the forward model, in normalised input units."""
 BEHAVIOUR_NORMALISATION = math.sqrt(12.0)
 """Std of a uniform variable is its range / sqrt(12): the forward model's fixed input scale."""
+APPEARANCE_FEATURES = slice(0, 17)
+"""Columns of the patch feature that describe the patch itself (its 17 filter energies,
+:mod:`thomas.vision.features`): what a memory cell remembers of how its place looked."""
+APPEARANCE_CHANGE_THRESHOLD = 1.0
+"""A remembered patch whose appearance now differs by more than this
+(:func:`thomas.learning.memory.appearance_distance`, log-energy RMS) is no longer trusted:
+its memory is cleared. Measured in ``tests/test_buttons_changes.py``: 0 for the same patch of a
+re-rendered panel; above it for the patches of live caps once the panel moves by 20 px."""
+DARK_PIXEL_LEVEL = 8
+"""A patch whose brightest pixel value (0..255, any channel) is at most this shows nothing: its
+look is no evidence (the visual model predicts the prior there and its memory is kept)."""
+MODELS = ("visual", "memory", "forward")
+"""What :meth:`ButtonLearner.forget` can reset."""
 
 
 class ButtonLearner:
@@ -59,10 +76,26 @@ class ButtonLearner:
     config : ButtonsConfig
     rng : numpy.random.Generator
         The training stream (candidate draws, strategy randomness).
+    frame : ndarray of shape (H, W, 3) uint8, optional
+        The camera frame ``features`` were computed from; :meth:`observe` compares later frames
+        with it (without it, the first :meth:`observe` recomputes the features).
+
+    Notes
+    -----
+    The robot reads the current frame when it decides (:meth:`observe`, features computed once
+    per distinct frame). Its forward model (its body) and visual model (what buttons look like)
+    are kept across scenes; its memory is of places as they looked: a remembered patch that now
+    looks different is forgotten (:data:`APPEARANCE_CHANGE_THRESHOLD`), a patch that shows
+    nothing (dark, :data:`DARK_PIXEL_LEVEL`) keeps its memory and gets the visual prior.
+    Swapping a model through its property (``learner.visual_model = ...``) or :meth:`forget`
+    invalidates the cached predictions.
     """
 
-    def __init__(self, features, image_shape, action_low, action_high, config, rng) -> None:
+    def __init__(self, features, image_shape, action_low, action_high, config, rng, *, frame=None) -> None:
         self.features = np.asarray(features, dtype=np.float64)
+        self._frame = None if frame is None else np.array(frame, dtype=np.uint8)
+        self.visible = np.ones(self.features.shape[0], dtype=bool)
+        self.noticed_: list[tuple[int, int]] = []
         self.height, self.width = int(image_shape[0]), int(image_shape[1])
         self.rows, self.cols = self.height // PATCH_SIZE_PX, self.width // PATCH_SIZE_PX
         self.n_patches = self.rows * self.cols
@@ -92,16 +125,91 @@ class ButtonLearner:
         self.memory = VisuospatialMemory(
             self.n_patches, n_outcomes=N_OUTCOMES_DOORBELL, smoothing=config.smoothing
         )
-        sgd_seed = int(rng.integers(2**31 - 1))
-        self.visual_model = VisualModel(random_state=sgd_seed)
-        self.forward_model = LWPR(
+        self._visual_cache = None
+        self._sgd_seed = int(rng.integers(2**31 - 1))
+        self.visual_model = VisualModel(random_state=self._sgd_seed)
+        self.forward_model = self._new_forward_model()
+        self.n_forward_samples = 0
+        self.n_observed = 0
+
+    def _new_forward_model(self) -> LWPR:
+        return LWPR(
             init_D=LWPR_INIT_D,
             norm_in=(self.action_high - self.action_low)[self.free] / BEHAVIOUR_NORMALISATION,
             norm_out=np.array([self.width, self.height], dtype=np.float64)
             / BEHAVIOUR_NORMALISATION,
         )
-        self.n_forward_samples = 0
+
+    # -- the models, swappable -----------------------------------------------------------------
+    @property
+    def visual_model(self) -> VisualModel:
+        """Pr(V | p); assigning a model (e.g. a carried one) invalidates the cached predictions."""
+        return self._visual_model
+
+    @visual_model.setter
+    def visual_model(self, model) -> None:
+        self._visual_model = model
         self._visual_cache = None
+
+    @property
+    def memory(self) -> VisuospatialMemory:
+        """The visuospatial memory; assigning one checks its size against the image."""
+        return self._memory
+
+    @memory.setter
+    def memory(self, memory: VisuospatialMemory) -> None:
+        if memory.n_patches != self.n_patches:
+            raise InputError(f"a memory of {memory.n_patches} patches cannot serve an image of "
+                             f"{self.n_patches} patches")
+        self._memory = memory
+
+    def forget(self, what: str) -> None:
+        """Reset one model to its untrained state: ``"visual"``, ``"memory"`` or ``"forward"``."""
+        if what == "visual":
+            self.visual_model = VisualModel(random_state=self._sgd_seed)
+        elif what == "memory":
+            self.memory = VisuospatialMemory(self.n_patches, n_outcomes=N_OUTCOMES_DOORBELL,
+                                             smoothing=self.config.smoothing)
+        elif what == "forward":
+            self.forward_model = self._new_forward_model()
+            self.n_forward_samples = 0
+        else:
+            raise InputError(f"cannot forget {what!r}; valid: {', '.join(MODELS)}")
+
+    def observe(self, frame) -> int:
+        """Read the camera frame the next decision is made on.
+
+        Features are computed only when the frame differs from the last one. Remembered patches
+        that now look different (and are not dark) are forgotten; the count is returned and, if
+        positive, logged in ``noticed_`` as (frame number, patches forgotten).
+
+        Parameters
+        ----------
+        frame : ndarray of shape (H, W, 3) uint8
+
+        Returns
+        -------
+        int
+            Memory cells forgotten because their place changed (0 for an unchanged frame).
+        """
+        frame = np.asarray(frame)
+        if frame.shape[:2] != (self.height, self.width) or frame.ndim != 3:
+            raise InputError(f"frame has shape {frame.shape}; the learner's image is "
+                             f"{self.height}x{self.width}x3")
+        if self._frame is not None and np.array_equal(frame, self._frame):
+            return 0
+        self._frame = np.array(frame, dtype=np.uint8)
+        self.n_observed += 1
+        self.features = patch_features(self._frame, dtype=np.float64)
+        brightest = self._frame.reshape(self.rows, PATCH_SIZE_PX, self.cols, PATCH_SIZE_PX, -1).max(axis=(1, 3, 4))
+        self.visible = brightest.reshape(-1) > DARK_PIXEL_LEVEL
+        self._visual_cache = None
+        changed = self.memory.changed(self.features[:, APPEARANCE_FEATURES], APPEARANCE_CHANGE_THRESHOLD)
+        changed = changed[self.visible[changed]]
+        if changed.size:
+            self.memory.forget(changed)
+            self.noticed_.append((self.n_observed, int(changed.size)))
+        return int(changed.size)
 
     # -- model queries -----------------------------------------------------------------------
     def patch_of(self, location_px) -> int | None:
@@ -127,6 +235,8 @@ class ButtonLearner:
             else:
                 column = int(np.flatnonzero(self.visual_model.classes_ == OUTCOME_BUZZER)[0])
                 self._visual_cache = self.visual_model.predict_proba(self.features)[:, column]
+                if not self.visible.all():
+                    self._visual_cache[~self.visible] = PRIOR_VISUAL_BUZZER
         return (self._visual_cache if patches is None else self._visual_cache[patches]).copy()
 
     def conditional_entropy_bits(self) -> float:
@@ -276,11 +386,17 @@ class ButtonLearner:
         if patch is None:
             return None
         self.strategy.update(patch, float(self.visual_buzzer_probability([patch])[0]), bool(buzzer_detected))
-        self.memory.record(patch, OUTCOME_BUZZER if buzzer_detected else OUTCOME_SILENT)
+        seen = bool(self.visible[patch])
+        self.memory.record(patch, OUTCOME_BUZZER if buzzer_detected else OUTCOME_SILENT,
+                           self.features[patch, APPEARANCE_FEATURES] if seen else None)
         labelled, labels = self.memory.labels()
+        if not self.visible.all():  # a dark patch's features say nothing about what it looks like
+            keep = self.visible[labelled]
+            labelled, labels = labelled[keep], labels[keep]
         self._visual_cache = None
-        self.visual_model.partial_fit(self.features[labelled], labels,
-                                      classes=[OUTCOME_SILENT, OUTCOME_BUZZER])
+        if labelled.size:
+            self.visual_model.partial_fit(self.features[labelled], labels,
+                                          classes=[OUTCOME_SILENT, OUTCOME_BUZZER])
         return patch
 
     def reliable(self) -> bool:

@@ -11,6 +11,7 @@ from dataclasses import asdict, dataclass, field
 import numpy as np
 import pandas as pd
 
+from thomas.buttons.changes import Scene, WorldChange, apply_change, build_env
 from thomas.buttons.config import ButtonsConfig, make_doorbell_env
 from thomas.buttons.evaluation import (
     DETECTION_MEASURES,
@@ -23,6 +24,7 @@ from thomas.buttons.evaluation import (
 )
 from thomas.buttons.learner import ButtonLearner
 from thomas.buttons.measures import area_under_curve, pushes_to_threshold, surprise_bits
+from thomas.buttons.robot import SavedRobot
 from thomas.errors import InputError
 from thomas.vision.features import patch_features
 
@@ -89,6 +91,16 @@ class ButtonsResult:
     novel_functional_patches : ndarray (R, C) bool
     novel_board_patches : ndarray (R, C) bool or None
         The first novel panel's board patches (outlined on the heat map).
+    robot : SavedRobot or None
+        The learned models at the end of the run (:mod:`thomas.buttons.robot`).
+
+    With world changes, ``evaluation`` has an ``after_change`` column (the changes made right
+    before that checkpoint, "" for the regular ones) and ``summary["changes"]`` one entry per
+    push with changes: ``push``, ``what``, ``success_rate_after`` (the checkpoint right after),
+    ``pushes_to_success_90_after`` (training pushes from the change to the first checkpoint
+    before the next change with success >= :data:`SUCCESS_THRESHOLD`; None = not reached),
+    ``forgotten_cells`` (memory cells the robot stopped trusting when it saw the changed world)
+    and ``noticed_push`` (the push at which it did; None = it saw nothing different).
     """
 
     config: ButtonsConfig
@@ -100,6 +112,7 @@ class ButtonsResult:
     novel_buzzer_probability: np.ndarray | None
     novel_functional_patches: np.ndarray | None = field(default=None)
     novel_board_patches: np.ndarray | None = field(default=None)
+    robot: SavedRobot | None = field(default=None)
 
 
 def _info_location(info) -> tuple[float, float] | None:
@@ -113,10 +126,15 @@ def _info_location(info) -> tuple[float, float] | None:
 
 
 def _push(env, behaviour):
-    _, _, terminated, truncated, info = env.step(np.asarray(behaviour, dtype=env.action_space.dtype))
+    return _step(env, behaviour)[1]
+
+
+def _step(env, behaviour):
+    """One push: (the frame seen after it, info)."""
+    observation, _, terminated, truncated, info = env.step(np.asarray(behaviour, dtype=env.action_space.dtype))
     if terminated or truncated:
-        env.reset()
-    return info
+        observation, _ = env.reset()
+    return observation, info
 
 
 def run_buttons(
@@ -125,6 +143,8 @@ def run_buttons(
     env_factory: Callable[[int], object] | None = None,
     progress: Callable[[int, int], None] | None = None,
     novel_panels: list[NovelPanel] | None = None,
+    changes: tuple[WorldChange, ...] = (),
+    robot: SavedRobot | None = None,
 ) -> ButtonsResult:
     """Train on ``config.panel_seed`` for ``config.n_pushes`` pushes and evaluate (module docs).
 
@@ -139,6 +159,12 @@ def run_buttons(
     novel_panels : list of NovelPanel, optional
         Prepared novel panels (:func:`load_novel_panels`), to share them between runs; rendered
         here from ``config.novel_panel_seeds`` if None.
+    changes : sequence of WorldChange
+        World changes during the run (:mod:`thomas.buttons.changes`; at pushes 0 .. n_pushes).
+        The changed worlds are MuJoCo doorbell envs of ``config.panel_family``, whatever
+        ``env_factory`` is.
+    robot : SavedRobot, optional
+        Start from these learned models instead of untrained ones (:mod:`thomas.buttons.robot`).
 
     Returns
     -------
@@ -146,6 +172,10 @@ def run_buttons(
     """
     if env_factory is None:
         env_factory = functools.partial(make_doorbell_env, panel_family=config.panel_family)
+    changes = sorted(changes, key=lambda change: change.push)
+    late = [c.text for c in changes if c.push > config.n_pushes]
+    if late:
+        raise InputError(f"--change {late[0]}: the run has only {config.n_pushes} training pushes")
     seeds = np.random.SeedSequence([config.seed, config.panel_seed])
     train_seq, eval_seq, env_seq = seeds.spawn(3)
     train_rng = np.random.default_rng(train_seq)
@@ -159,7 +189,13 @@ def run_buttons(
     reachable = None if truth is None else np.flatnonzero(np.asarray(truth.reachable, bool))
     features = patch_features(panel_image, dtype=np.float64)
     space = env.action_space
-    learner = ButtonLearner(features, panel_image.shape[:2], space.low, space.high, config, train_rng)
+    learner = ButtonLearner(features, panel_image.shape[:2], space.low, space.high, config, train_rng,
+                            frame=panel_image)
+    if robot is not None:
+        robot.install(learner)
+    observation = panel_image
+    scene = Scene(config.panel_seed, config.panel_family)
+    change_records: list[dict] = []
 
     checkpoints = config.active_checkpoints
     eval_env = None
@@ -188,7 +224,7 @@ def run_buttons(
             entry[key.replace("_bits", "_reachable_bits")] = parts.get(key, np.nan)
         return entry
 
-    def evaluate(training_pushes: int) -> None:
+    def evaluate(training_pushes: int, after: str = "") -> None:
         """Every measure at one checkpoint (exploitation pushes only if there is an eval env)."""
         nonlocal done
         successes = aimed = landed = 0
@@ -217,6 +253,8 @@ def run_buttons(
                  "surprise_bits_mean": _nanmean(surprises),
                  "exploring": bool(getattr(learner.strategy, "exploring_", True)),
                  "switch_push": np.nan if switch_push is None else float(switch_push)}
+        if changes:
+            entry["after_change"] = after
         aucs, aucs_board, aucs_in_buttons, panel_scores = [], [], [], []
         for panel in novel:
             scores = novel_scores(learner, panel.features)
@@ -239,12 +277,50 @@ def run_buttons(
         surprises.clear()
         evaluation.append(entry)
 
+    def change_world(push: int) -> None:
+        """Make the changes due after ``push`` training pushes, let the robot see the new world,
+        and evaluate it there before any training push."""
+        nonlocal env, eval_env, scene, observation, reachable
+        due = [c for c in changes if c.push == push]
+        if not due:
+            return
+        before = scene
+        for change in due:
+            if change.kind == "forget":
+                learner.forget(str(change.value))
+            else:
+                scene = apply_change(scene, change)
+        if (scene.panel_seed, scene.shift_px) != (before.panel_seed, before.shift_px):
+            env.close()
+            env, observation = build_env(scene, seed=int(env_seq.spawn(1)[0].generate_state(1)[0]))
+            if eval_env is not None:
+                eval_env.close()
+                eval_env, _ = build_env(scene, seed=int(env_seq.spawn(1)[0].generate_state(1)[0]))
+            truth = env_truth(env)
+            reachable = None if truth is None else np.flatnonzero(np.asarray(truth.reachable, bool))
+        elif scene.light_level != before.light_level:
+            for world in (env, eval_env):
+                if world is not None:
+                    world.unwrapped.set_light_level(scene.light_level)
+            observation = np.asarray(env.reset()[0], dtype=np.uint8)
+            if eval_env is not None:
+                eval_env.reset()
+        forgotten = learner.observe(observation)
+        evaluate(push, after=" ".join(c.text for c in due))
+        change_records.append({"push": push, "what": " ".join(c.what for c in due),
+                               "success_rate_after": evaluation[-1]["success_rate"],
+                               "pushes_to_success_90_after": None, "forgotten_cells": forgotten,
+                               "noticed_push": push if forgotten else None,
+                               "_checkpoint": len(evaluation) - 1})
+
     if 0 in checkpoints:
         evaluate(0)
     for push in range(config.n_pushes):
+        change_world(push)
         started = time.perf_counter()
+        learner.observe(observation)
         decision = learner.propose(learner.strategy, train_rng)
-        info = _push(env, decision["behaviour"])
+        observation, info = _step(env, decision["behaviour"])
         location = _info_location(info)
         detected = bool(info.get("buzzer_detected", False))
         seen = learner.patch_of(location)
@@ -268,12 +344,14 @@ def run_buttons(
             progress(done, total)
         if push + 1 in checkpoints:
             evaluate(push + 1)
+    change_world(config.n_pushes)
     env.close()
     if eval_env is not None:
         eval_env.close()
 
     pushes = pd.DataFrame(rows)
     evaluation_frame = pd.DataFrame(evaluation)
+    _recovery(change_records, evaluation)
     novel_probability = novel_patches = novel_image = novel_board = None
     if novel:
         first = novel[0]
@@ -305,9 +383,22 @@ def run_buttons(
         "refined_candidates": config.refined_candidates,
         "train_buzzer_rate": float(pushes.loc[pushes.phase == "train", "buzzer_detected"].mean()),
         "n_unseen_presses": int((pushes.loc[pushes.phase == "train", "observed_x"].isna()).sum()),
+        "changes": change_records,
     }
     return ButtonsResult(config, pushes, evaluation_frame, summary, panel_image, novel_image,
-                         novel_probability, novel_patches, novel_board)
+                         novel_probability, novel_patches, novel_board, SavedRobot.of(learner))
+
+
+def _recovery(records: list[dict], evaluation: list[dict]) -> None:
+    """Fill each change's ``pushes_to_success_90_after``: training pushes from the change to the
+    first checkpoint at or after it (and before the next change) with success >= the threshold."""
+    for k, record in enumerate(records):
+        start = record.pop("_checkpoint")
+        stop = records[k + 1]["_checkpoint"] if k + 1 < len(records) else len(evaluation)
+        after = evaluation[start:stop]
+        reached = [e["training_pushes"] for e in after
+                   if np.isfinite(e["success_rate"]) and e["success_rate"] >= SUCCESS_THRESHOLD]
+        record["pushes_to_success_90_after"] = int(reached[0] - record["push"]) if reached else None
 
 
 def _curve_summary(evaluation: pd.DataFrame) -> dict:

@@ -7,6 +7,7 @@ from pathlib import Path
 import numpy as np
 
 from thomas.buttons.loop import ButtonsResult
+from thomas.buttons.robot import save_robot
 from thomas.io.atomic import atomic_path, write_json_atomic, write_parquet_atomic
 
 __all__ = ["save_result", "PUSHES_FILE", "EVALUATION_FILE", "SUMMARY_FILE", "IMAGES_FILE"]
@@ -23,7 +24,8 @@ def save_result(result: ButtonsResult, out_dir) -> dict[str, Path]:
 
     Files: ``pushes.parquet`` (one row per push), ``evaluation.parquet`` (one row per checkpoint),
     ``summary.json`` and ``images.npz`` (training-panel image, first novel panel's image, the
-    final Pr(V=buzzer|p) heat map, its functional-patch mask and board-patch mask) -- everything the figures need.
+    final Pr(V=buzzer|p) heat map, its functional-patch mask and board-patch mask) -- everything the figures need --
+    and the robot's learned models (``robot.json``, ``robot.pkl``: :mod:`thomas.buttons.robot`).
 
     Returns
     -------
@@ -44,6 +46,8 @@ def save_result(result: ButtonsResult, out_dir) -> dict[str, Path]:
 
     with atomic_path(paths[IMAGES_FILE]) as temporary, open(temporary, "wb") as handle:
         np.savez_compressed(handle, **arrays)
+    if result.robot is not None:
+        paths.update(save_robot(result.robot, out))
     return paths
 
 

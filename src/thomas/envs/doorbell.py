@@ -143,6 +143,14 @@ class DoorbellPanelEnv(gym.Env):
                 mask.setflags(write=False)
         return self._masks[kind]
 
+    def set_light_level(self, level: float) -> None:
+        """Dim the room to ``level`` (0 = dark, 1 = as built; :meth:`World.set_light_level`); the
+        next observation is rendered under it. The emissive fingertip marker stays visible, and the
+        truth masks and physics are unchanged."""
+        self.world.set_light_level(level)
+        self._parked_image = None
+        self._last_frame = None
+
     # --- gymnasium API -------------------------------------------------------------------------
     def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None):
         super().reset(seed=seed)

@@ -10,6 +10,12 @@ and the memory's uncertainty about a patch is the entropy H(M | p) of that distr
 A patch that was never pressed has the uniform distribution (maximal entropy); with
 ``smoothing=0`` this is a convention (0/0 is defined as uniform), with ``smoothing > 0`` it is
 what the formula gives.
+
+Memory is of *places as they looked*: :meth:`VisuospatialMemory.record` may keep the patch's
+appearance (a feature vector) at its last press, and :meth:`VisuospatialMemory.changed` says which
+remembered patches now look different (:func:`appearance_distance` above a threshold), so that the
+robot can stop trusting (:meth:`VisuospatialMemory.forget`) what it verified of a place that is no
+longer the same -- a moved or replaced panel -- by its own view, without being told.
 """
 
 from __future__ import annotations
@@ -23,6 +29,7 @@ __all__ = [
     "OUTCOME_BUZZER",
     "N_OUTCOMES_DOORBELL",
     "DEFAULT_SMOOTHING",
+    "appearance_distance",
 ]
 
 OUTCOME_SILENT = 0
@@ -88,6 +95,31 @@ def smoothed_probabilities(counts: np.ndarray, smoothing: float) -> np.ndarray:
     return probabilities
 
 
+def appearance_distance(current, remembered) -> np.ndarray:
+    """How different two appearances of the same patches are: RMS of the log-energy differences.
+
+    Patch features are filter energies (sums of squares, :mod:`thomas.vision.features`) spanning
+    orders of magnitude, so they are compared as ``log1p``: a distance of d means the energies
+    differ by a factor of about e**d (RMS over the features).
+
+    Parameters
+    ----------
+    current, remembered : array of shape (n, F)
+        Non-negative feature vectors, row i of one against row i of the other.
+
+    Returns
+    -------
+    ndarray of shape (n,), float64
+        0 for identical rows; NaN where ``remembered`` has NaN (nothing remembered).
+    """
+    current = np.log1p(np.maximum(np.asarray(current, dtype=np.float64), 0.0))
+    remembered = np.log1p(np.maximum(np.asarray(remembered, dtype=np.float64), 0.0))
+    if current.shape != remembered.shape or current.ndim != 2:
+        raise ValueError(f"appearances must be two (n, F) arrays of one shape; got {current.shape} "
+                         f"and {remembered.shape}")
+    return np.sqrt(np.mean((current - remembered) ** 2, axis=1))
+
+
 class VisuospatialMemory:
     """Outcome counts per image patch, with additive smoothing.
 
@@ -105,6 +137,9 @@ class VisuospatialMemory:
     ----------
     counts_ : ndarray of shape (n_patches, n_outcomes), int64
         Number of presses in patch p with outcome o.
+    appearance_ : ndarray of shape (n_patches, F) or None
+        The appearance (feature vector) of each patch at its last press that gave one, NaN rows
+        for the others; None until the first appearance is recorded.
     """
 
     def __init__(
@@ -122,6 +157,7 @@ class VisuospatialMemory:
         self.n_outcomes = int(n_outcomes)
         self.smoothing = check_smoothing(smoothing)
         self.counts_ = np.zeros((self.n_patches, self.n_outcomes), dtype=np.int64)
+        self.appearance_: np.ndarray | None = None
 
     def _patches(self, patches) -> np.ndarray:
         if patches is None:
@@ -136,7 +172,7 @@ class VisuospatialMemory:
             )
         return index
 
-    def record(self, patch: int, outcome: int) -> None:
+    def record(self, patch: int, outcome: int, appearance=None) -> None:
         """Add one press of ``patch`` with ``outcome``.
 
         Parameters
@@ -145,11 +181,54 @@ class VisuospatialMemory:
             Patch index p = r * C + c.
         outcome : int
             Outcome index in [0, n_outcomes).
+        appearance : array of shape (F,), optional
+            What the patch looked like at this press (kept as its last appearance).
         """
         patch_index = int(self._patches(np.array([patch]))[0])
         if int(outcome) != outcome or not 0 <= outcome < self.n_outcomes:
             raise ValueError(f"outcome must be an integer in [0, {self.n_outcomes}); got {outcome!r}")
+        if appearance is not None:
+            appearance = np.asarray(appearance, dtype=np.float64).reshape(-1)
+            if self.appearance_ is None:
+                self.appearance_ = np.full((self.n_patches, appearance.size), np.nan)
+            if appearance.size != self.appearance_.shape[1]:
+                raise ValueError(f"appearance must have {self.appearance_.shape[1]} features; got "
+                                 f"{appearance.size}")
+            self.appearance_[patch_index] = appearance
         self.counts_[patch_index, int(outcome)] += 1
+
+    def changed(self, appearance, threshold: float) -> np.ndarray:
+        """Remembered patches that now look different: :func:`appearance_distance` > ``threshold``.
+
+        Parameters
+        ----------
+        appearance : array of shape (n_patches, F)
+            What every patch looks like now.
+        threshold : float
+            Distance (log-energy RMS) above which a patch counts as changed, >= 0.
+
+        Returns
+        -------
+        ndarray of int, ascending
+            Pressed patches with a remembered appearance farther than ``threshold`` from now.
+        """
+        if not (np.isfinite(threshold) and threshold >= 0):
+            raise ValueError(f"threshold must be a finite distance >= 0; got {threshold!r}")
+        if self.appearance_ is None:
+            return np.zeros(0, dtype=np.int64)
+        remembered = np.flatnonzero(np.isfinite(self.appearance_).all(axis=1))
+        appearance = np.asarray(appearance, dtype=np.float64)
+        if appearance.shape != self.appearance_.shape:
+            raise ValueError(f"appearance must have shape {self.appearance_.shape}; got {appearance.shape}")
+        distance = appearance_distance(appearance[remembered], self.appearance_[remembered])
+        return remembered[distance > threshold]
+
+    def forget(self, patches=None) -> None:
+        """Clear the counts and remembered appearance of ``patches`` (all if None): unpressed again."""
+        index = self._patches(patches)
+        self.counts_[index] = 0
+        if self.appearance_ is not None:
+            self.appearance_[index] = np.nan
 
     def counts(self, patches=None) -> np.ndarray:
         """Outcome counts, shape (n, K) for the given patch indices (all patches if None)."""

@@ -49,8 +49,9 @@ MIN_BUTTONS, MAX_BUTTONS = 1, 10
 CLASSIC_MAX_BUTTONS = 7
 #: Board textures a spec may name (:mod:`thomas.sim.texture`).
 BOARD_TEXTURES = ("brushed_metal", "wood_grain", "speckle")
-#: Limits of a panel's pose: |offset| per world axis (m), |yaw| and |roll| (rad).
-MAX_POSE_OFFSET_M = (0.02, 0.05, 0.05)
+#: Limits of a panel's pose: |offset| per world axis (m), |yaw| and |roll| (rad). y and z allow a
+#: shift of about 90 px in the image (:mod:`thomas.buttons.changes`, ``move=DX,DY``).
+MAX_POSE_OFFSET_M = (0.02, 0.08, 0.08)
 MAX_POSE_ANGLE_RAD = 0.25
 #: Limits of the board's half-extents (m).
 BOARD_HALF_RANGE_M = ((0.10, 0.20), (0.075, 0.15))

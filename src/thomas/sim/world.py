@@ -318,6 +318,30 @@ class World:
         self.data.qvel[:] = 0.0
         self._mujoco.mj_forward(self.model, self.data)
 
+    def set_light_level(self, level: float) -> None:
+        """Scale every light of the room, the camera's headlight included, to ``level`` times its
+        compiled intensity (0 = dark: only the emissive markers are seen; 1 = as built).
+
+        Parameters
+        ----------
+        level : float
+            In [0, 1].
+        """
+        level = float(level)
+        if not 0.0 <= level <= 1.0:
+            raise ValueError(f"light level must be in [0, 1]; got {level!r}")
+        model = self.model
+        if not hasattr(self, "_compiled_light"):
+            self._compiled_light = {name: getattr(model, name).copy() for name in
+                                    ("light_ambient", "light_diffuse", "light_specular")}
+            head = model.vis.headlight
+            self._compiled_headlight = (np.array(head.ambient), np.array(head.diffuse), np.array(head.specular))
+        for name, compiled in self._compiled_light.items():
+            getattr(model, name)[:] = level * compiled
+        head = model.vis.headlight
+        head.ambient, head.diffuse, head.specular = (level * c for c in self._compiled_headlight)
+        self.light_level = level
+
     def fingertip_marker_position_m(self) -> np.ndarray:
         """(3,) world position of the centre of the robot's fingertip marker (m)."""
         return self.data.geom_xpos[self.marker_geom_ids[self.fingertip_marker_index]].copy()
