@@ -28,7 +28,7 @@ import numpy as np
 
 from thomas.errors import InputError
 
-__all__ = ["WorldChange", "Scene", "parse_change", "build_env", "apply_change", "CHANGE_KINDS"]
+__all__ = ["WorldChange", "Scene", "parse_change", "build_env", "apply_change", "check_changes", "CHANGE_KINDS"]
 
 CHANGE_KINDS = ("panel", "move", "lights", "forget")
 """What a change may be (module docstring)."""
@@ -162,6 +162,22 @@ def moved_pose(spec, camera, shift_px):
     dy_m, dz_m = np.linalg.solve(jacobian, np.asarray(shift_px, dtype=np.float64))
     offset = np.asarray(pose.offset_m, dtype=np.float64) + [0.0, dy_m, dz_m]
     return PanelPose(offset_m=tuple(float(v) for v in offset), yaw_rad=pose.yaw_rad, roll_rad=pose.roll_rad)
+
+
+def check_changes(changes, scene: Scene, camera, *, option: str = "--change") -> None:
+    """Check, before any push, that every moved panel of ``changes`` stays within its pose limits
+    (``camera``: the eye camera of the run's first world)."""
+    from thomas.sim.panel import generate_panel
+
+    for change in changes:
+        scene = apply_change(scene, change)
+        if change.kind == "move" or (change.kind == "panel" and scene.shift_px != (0.0, 0.0)):
+            spec = generate_panel(scene.panel_seed, scene.family)
+            try:
+                dataclasses.replace(spec, pose=moved_pose(spec, camera, scene.shift_px)).validate()
+            except ValueError as error:
+                raise InputError(f"{option} {change.text}: a shift of {scene.shift_px} px moves the panel "
+                                 f"too far: {error}") from None
 
 
 def build_env(scene: Scene, *, seed: int | None = None, option: str = "--change"):

@@ -162,6 +162,7 @@ class ButtonLearner:
             raise InputError(f"a memory of {memory.n_patches} patches cannot serve an image of "
                              f"{self.n_patches} patches")
         self._memory = memory
+        self._memory_checked = False  # compared with the current frame at the next observe()
 
     def forget(self, what: str) -> None:
         """Reset one model to its untrained state: ``"visual"``, ``"memory"`` or ``"forward"``."""
@@ -179,7 +180,8 @@ class ButtonLearner:
     def observe(self, frame) -> int:
         """Read the camera frame the next decision is made on.
 
-        Features are computed only when the frame differs from the last one. Remembered patches
+        Features are computed only when the frame differs from the last one; the memory is
+        compared with the frame when either is new (a carried memory meets a new view). Remembered patches
         that now look different (and are not dark) are forgotten; the count is returned and, if
         positive, logged in ``noticed_`` as (frame number, patches forgotten).
 
@@ -196,14 +198,18 @@ class ButtonLearner:
         if frame.shape[:2] != (self.height, self.width) or frame.ndim != 3:
             raise InputError(f"frame has shape {frame.shape}; the learner's image is "
                              f"{self.height}x{self.width}x3")
-        if self._frame is not None and np.array_equal(frame, self._frame):
+        same = self._frame is not None and np.array_equal(frame, self._frame)
+        if same and self._memory_checked:
             return 0
-        self._frame = np.array(frame, dtype=np.uint8)
-        self.n_observed += 1
-        self.features = patch_features(self._frame, dtype=np.float64)
-        brightest = self._frame.reshape(self.rows, PATCH_SIZE_PX, self.cols, PATCH_SIZE_PX, -1).max(axis=(1, 3, 4))
-        self.visible = brightest.reshape(-1) > DARK_PIXEL_LEVEL
-        self._visual_cache = None
+        if not same:
+            self._frame = np.array(frame, dtype=np.uint8)
+            self.n_observed += 1
+            self.features = patch_features(self._frame, dtype=np.float64)
+            brightest = self._frame.reshape(self.rows, PATCH_SIZE_PX, self.cols, PATCH_SIZE_PX,
+                                            -1).max(axis=(1, 3, 4))
+            self.visible = brightest.reshape(-1) > DARK_PIXEL_LEVEL
+            self._visual_cache = None
+        self._memory_checked = True
         changed = self.memory.changed(self.features[:, APPEARANCE_FEATURES], APPEARANCE_CHANGE_THRESHOLD)
         changed = changed[self.visible[changed]]
         if changed.size:

@@ -11,7 +11,7 @@ from dataclasses import asdict, dataclass, field
 import numpy as np
 import pandas as pd
 
-from thomas.buttons.changes import Scene, WorldChange, apply_change, build_env
+from thomas.buttons.changes import Scene, WorldChange, apply_change, build_env, check_changes
 from thomas.buttons.config import ButtonsConfig, make_doorbell_env
 from thomas.buttons.evaluation import (
     DETECTION_MEASURES,
@@ -100,7 +100,9 @@ class ButtonsResult:
     ``pushes_to_success_90_after`` (training pushes from the change to the first checkpoint
     before the next change with success >= :data:`SUCCESS_THRESHOLD`; None = not reached),
     ``forgotten_cells`` (memory cells the robot stopped trusting when it saw the changed world)
-    and ``noticed_push`` (the push at which it did; None = it saw nothing different).
+    and ``noticed_push`` (the push at which it did; None = it saw nothing different). A run
+    started from a carried ``robot`` has ``summary["carried_forgotten_cells"]``: the carried
+    memory cells whose place looked different in this world.
     """
 
     config: ButtonsConfig
@@ -191,10 +193,14 @@ def run_buttons(
     space = env.action_space
     learner = ButtonLearner(features, panel_image.shape[:2], space.low, space.high, config, train_rng,
                             frame=panel_image)
+    carried_forgotten = None
     if robot is not None:
         robot.install(learner)
+        carried_forgotten = learner.observe(panel_image)  # the carried memory meets this world
     observation = panel_image
     scene = Scene(config.panel_seed, config.panel_family)
+    if changes and hasattr(env.unwrapped, "camera"):
+        check_changes(changes, scene, env.unwrapped.camera)
     change_records: list[dict] = []
 
     checkpoints = config.active_checkpoints
@@ -208,7 +214,8 @@ def run_buttons(
         raise InputError("novel_panels do not match config.novel_panel_seeds")
     novel = list(novel_panels)
 
-    total = config.n_pushes + len(checkpoints) * (config.n_eval_pushes if eval_env is not None else 0)
+    n_evaluations = len(checkpoints) + len({c.push for c in changes})
+    total = config.n_pushes + n_evaluations * (config.n_eval_pushes if eval_env is not None else 0)
     done = 0
     rows: list[dict] = []
     evaluation: list[dict] = []
@@ -385,6 +392,8 @@ def run_buttons(
         "n_unseen_presses": int((pushes.loc[pushes.phase == "train", "observed_x"].isna()).sum()),
         "changes": change_records,
     }
+    if robot is not None:
+        summary["carried_forgotten_cells"] = carried_forgotten
     return ButtonsResult(config, pushes, evaluation_frame, summary, panel_image, novel_image,
                          novel_probability, novel_patches, novel_board, SavedRobot.of(learner))
 
@@ -407,6 +416,8 @@ def _curve_summary(evaluation: pd.DataFrame) -> dict:
     summary = {"aulc_success": None, "aulc_ap": None, "pushes_to_success_90": None, "pushes_to_ap_50": None}
     if evaluation.empty:
         return summary
+    if "after_change" in evaluation:  # the learning curve of the regular checkpoints
+        evaluation = evaluation.loc[evaluation["after_change"] == ""]
     pushes = evaluation["training_pushes"].to_numpy(dtype=np.float64)
     start, stop = AULC_RANGE
     for column, aulc_key, threshold, threshold_key in (
