@@ -421,9 +421,14 @@ def selfdetect(
         from thomas.selfdetect.segmentation import run_segmentation_command
 
         _check_output_file("--mask", mask)
-        if test != "circular-shift" or law is not None or correction != "bh":
+        import inspect
+
+        defaults = inspect.signature(selfdetect).parameters  # typer OptionInfo defaults
+        chosen = {"test": test, "law": law, "correction": correction}
+        given = [f"--{name}" for name, value in chosen.items() if value != defaults[name].default.default]
+        if given:
             raise InputError("video input is tested by the region shift test with BH; --test, --law and "
-                             "--correction are for tracks", option="--test")
+                             "--correction are for tracks", option=given[0])
         run_segmentation_command(commands, tracks, image_topic=image_topic, mask=mask, plot=plot,
                                  as_json=as_json, alpha=alpha, bin_width=bin_width, cap=cap, patch=patch,
                                  downscale=downscale, commands_topic=commands_topic, console=console)
