@@ -32,7 +32,7 @@ import pandas as pd
 from scipy.stats import binomtest
 
 from thomas.selfdetect import LookSchedule, MovementThreshold, SelfDetector, UniformGaps, synthetic_recording
-from thomas.selfdetect.detector import CircularShiftTest
+from thomas.selfdetect.detector import CircularShiftTest, frames_from_tables
 
 ALPHA = 0.05
 FAMILIES = ("uniform", "exponential")
@@ -149,6 +149,33 @@ def null(n: int, first_seed: int, methods=METHODS) -> None:
     print(f"({time.perf_counter() - started:.0f} s)")
 
 
+def stream_speed(minutes: float, n_features: int = 100, fps: float = 30.0) -> None:
+    """Stream a long recording frame by frame through ``SelfDetector.update`` (gap-permutation):
+    wall time per simulated minute, first against last, and the real-time factor."""
+    import resource
+
+    n_other = max(n_features - 12, 0)
+    recording = synthetic_recording(
+        5, duration_s=60.0 * minutes + 1.0, fps=fps, n_arm=5, n_hand=1, n_other_robot=n_other // 2,
+        n_other_agent=2, n_static=n_other - n_other // 2, n_drift=4, babbling="single",
+    )
+    frames = frames_from_tables(recording.commands[["t"]], recording.tracks)
+    detector = SelfDetector(test="gap-permutation", joints=False, estimate_delay=False)
+    per_minute = []
+    started = time.perf_counter()
+    minute_end = frames[0].t + 60.0
+    for frame in frames:
+        detector.update(frame)
+        if frame.t >= minute_end:
+            per_minute.append((time.perf_counter() - started, resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 2**10))
+            started = time.perf_counter()
+            minute_end += 60.0
+    n = recording.tracks["feature"].nunique()
+    print(f"\n## Streaming: {minutes:g} min, {fps:g} fps, {n} features, gap-permutation, update() per frame")
+    for k, (seconds, mib) in enumerate(per_minute, 1):
+        print(f"minute {k}: {seconds:.2f} s wall ({60.0 / seconds:.0f}x real time), peak resident {mib:.0f} MiB")
+
+
 def speed(repeats: int = 3) -> None:
     recording = synthetic_recording(
         3, duration_s=600.0, fps=30.0, n_arm=5, n_hand=1, n_other_robot=6, n_other_agent=2, n_static=3, n_drift=3
@@ -180,10 +207,15 @@ def main() -> None:
     parser.add_argument("--null", type=int, default=200)
     parser.add_argument("--first-seed", type=int, default=40_000)
     parser.add_argument("--speed-only", action="store_true")
+    parser.add_argument("--stream-speed", type=float, default=0.0,
+                        help="stream this many minutes of a 100-feature, 30 fps recording through update() and stop")
     parser.add_argument("--csv", default=None, help="write the per-feature rows of the mixed benchmark here")
     parser.add_argument("--methods", default=",".join(METHODS), help="comma-separated subset of " + ", ".join(METHODS))
     parser.add_argument("--no-speed", action="store_true", help="skip the 10-minute speed recording")
     args = parser.parse_args()
+    if args.stream_speed:
+        stream_speed(args.stream_speed)
+        return
     methods = tuple(m for m in args.methods.split(",") if m)
     unknown = sorted(set(methods) - set(METHODS))
     if unknown:

@@ -643,15 +643,57 @@ class Frame:
 # ----------------------------------------------------------------------------------- detector
 
 
+class _GrowingGrid:
+    """A stream's frame times and positions, appended in place (amortised O(features) per frame:
+    the arrays double when full, so no frame rebuilds the grid)."""
+
+    def __init__(self) -> None:
+        self.names: list[str] = []
+        self.rows: dict[str, int] = {}
+        self.n = 0
+        self._frames = np.zeros(1024)
+        self._positions = np.full((8, 1024, 2), np.nan)
+
+    def append(self, t: float, positions: Mapping[str, tuple[float, float]]) -> None:
+        if self.n == self._frames.size:
+            self._frames = np.concatenate([self._frames, np.zeros(self._frames.size)])
+            grown = np.full((self._positions.shape[0], 2 * self._positions.shape[1], 2), np.nan)
+            grown[:, : self.n] = self._positions[:, : self.n]
+            self._positions = grown
+        self._frames[self.n] = t
+        for name, (x, y) in positions.items():
+            row = self.rows.get(str(name))
+            if row is None:
+                row = self.rows[str(name)] = len(self.names)
+                self.names.append(str(name))
+                if row == self._positions.shape[0]:
+                    more = np.full(self._positions.shape, np.nan)
+                    self._positions = np.concatenate([self._positions, more], axis=0)
+            self._positions[row, self.n] = (x, y)
+        self.n += 1
+
+    @property
+    def frames(self) -> np.ndarray:
+        return self._frames[: self.n]
+
+    def view(self) -> tuple[tuple[str, ...], np.ndarray, np.ndarray]:
+        """Features (in order of appearance), frame times (N,) and positions (K, N, 2): views, no copy."""
+        return tuple(self.names), self._frames[: self.n], self._positions[: len(self.names), : self.n]
+
+
 @dataclass
 class _Stream:
-    frames: list[float] = field(default_factory=list)
+    grid: _GrowingGrid = field(default_factory=_GrowingGrid)
     commands: list[float] = field(default_factory=list)
-    positions: dict[str, dict[int, tuple[float, float]]] = field(default_factory=dict)
+    distinct_commands: list[float] = field(default_factory=list)
     decided_at: dict[str, float] = field(default_factory=dict)
     looks: list[Look] = field(default_factory=list)
     last: list[FeatureResult] = field(default_factory=list)
     monitor: RedrawBetting | None = None
+
+
+CLOCK_FRAMES = 100
+"""The stream's clock tolerance comes from its last this many frames."""
 
 
 def _check_alpha(alpha) -> float:
@@ -894,14 +936,12 @@ class SelfDetector:
             self._check()
             self._stream = _Stream()
         stream = self._stream
-        if stream.frames and not frame.t > stream.frames[-1]:
-            raise InputError(f"frame times must increase: {frame.t} after {stream.frames[-1]}")
+        grid = stream.grid
+        if grid.n and not frame.t > grid.frames[-1]:
+            raise InputError(f"frame times must increase: {frame.t} after {grid.frames[-1]}")
         for c in frame.commands:
             self.command(c)
-        index = len(stream.frames)
-        stream.frames.append(float(frame.t))
-        for name, (x, y) in frame.positions.items():
-            stream.positions.setdefault(str(name), {})[index] = (float(x), float(y))
+        grid.append(float(frame.t), frame.positions)
         if self._sequential:
             if not stream.commands:
                 return None
@@ -913,28 +953,44 @@ class SelfDetector:
                 )
             if frame.t < stream.monitor.next_due_s(stream.commands[0], stream.commands):
                 return None
-            features, frames_s, positions = self._grid()
-            commands = np.unique(np.asarray(stream.commands))
-            if not stream.monitor.advance(features, frames_s, positions, commands):
+            features, frames_s, positions = grid.view()
+            if not stream.monitor.advance(features, frames_s, positions, np.asarray(stream.distinct_commands)):
                 return None
-            variables = variables_from_grid(features, frames_s, positions, commands, self.threshold_, self.binning_)
-            stream.last = self._decide(variables, final=False)
+            stream.last = self._stream_results(features)
             return stream.last
-        if frame.t - stream.frames[0] < self.look_schedule_.time(len(stream.looks) + 1) - 1e-9:
+        if frame.t - grid.frames[0] < self.look_schedule_.time(len(stream.looks) + 1) - 1e-9:
             return None
         features, frames_s, positions = self._grid()
         return self._look(features, frames_s, positions, np.asarray(stream.commands))
 
     def _grid(self):
-        stream = self._stream
-        features = tuple(sorted(stream.positions))
-        frames_s = np.asarray(stream.frames)
-        positions = np.full((len(features), frames_s.size, 2), np.nan)
-        for k, name in enumerate(features):
-            seen = stream.positions[name]
-            rows = np.fromiter(seen.keys(), dtype=np.int64, count=len(seen))
-            positions[k, rows] = np.array(list(seen.values()))
-        return features, frames_s, positions
+        """The stream so far with the features sorted by name (a copy: for the looks)."""
+        names, frames_s, positions = self._stream.grid.view()
+        order = np.argsort(np.asarray(names, dtype=object)) if names else np.zeros(0, np.int64)
+        return tuple(names[i] for i in order), frames_s.copy(), positions[order].copy()
+
+    def _stream_results(self, features) -> list[FeatureResult]:
+        """Results of the sequential stream from its monitor alone (constant cost per block):
+        ``n_frames`` / ``n_moved`` are the frames the test has scored, ``mi_bits`` is left to
+        :meth:`fit`."""
+        monitor = self._stream.monitor
+        decided = monitor.decided()
+        p_values = monitor.p_values()
+        m = max(len(p_values), 1)
+        out = []
+        for name in sorted(features):
+            state = monitor._states.get(name)
+            n_frames = 0 if state is None else state.n_frames
+            n_moved = 0 if state is None else state.n_moved
+            at, n_at = decided.get(name, (None, None))
+            p = p_values.get(name, 1.0)
+            decision = "self" if at is not None else ("not self" if n_frames >= self.min_frames else "undecided")
+            out.append(FeatureResult(
+                feature=name, decision=decision, mi_bits=math.nan, p_value=p, q_value=min(1.0, p * m),
+                n_frames=n_frames, n_moved=n_moved, decided_at_s=at, delay_s=None, delay_ci_s=None,
+                threshold_px=float(monitor._thresholds.get(name, math.nan)), n_commands_at_decision=n_at,
+            ))
+        return out
 
     def command(self, t: float) -> None:
         """Record a motor command issued at time ``t`` (seconds, non-decreasing)."""
@@ -946,7 +1002,10 @@ class SelfDetector:
             raise InputError(f"command times must not decrease: {t} after {commands[-1]}")
         law = self._given_law()
         if law is not None and commands and t > commands[-1]:
-            law.check_gaps([commands[-1], t], tolerance_s=clock_tolerance_s(np.asarray(self._stream.frames)))
+            recent = self._stream.grid.frames[-CLOCK_FRAMES:]
+            law.check_gaps([commands[-1], t], tolerance_s=clock_tolerance_s(recent))
+        if not commands or t > commands[-1]:
+            self._stream.distinct_commands.append(float(t))
         commands.append(float(t))
 
     def _given_law(self) -> RenewalLaw | None:

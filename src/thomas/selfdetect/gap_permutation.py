@@ -345,8 +345,11 @@ class GapPermutationBetting(RedrawBetting):
                 frames_per_lag[:, joints, lag] += use[:, f][:, None]
                 moved_per_lag[:, joints, lag] += (use[:, f] & moved_block[:, f])[:, None]
             none = visible == 0
+            scored_frames, scored_moves = use.sum(axis=1), (use & moved_block).sum(axis=1)
             frames_per_lag[:, n_joints, 0] = (use & none[None, :]).sum(axis=1)
             moved_per_lag[:, n_joints, 0] = (use & moved_block & none[None, :]).sum(axis=1)
+        else:
+            scored_frames = scored_moves = np.zeros(len(features), dtype=np.int64)
         decision_time = float(frames_s[hi]) if hi < frames_s.size else float(frames_s[-1])
         n_commands = int(np.searchsorted(commands, decision_time, side="right"))
         for k, name in enumerate(features):
@@ -360,6 +363,8 @@ class GapPermutationBetting(RedrawBetting):
                 state.n_commands_at_decision = n_commands
             state.counts[..., 0] += frames_per_lag[k]
             state.counts[..., 1] += moved_per_lag[k]
+            state.n_frames += int(scored_frames[k])
+            state.n_moved += int(scored_moves[k])
         self.history.append((due, wealth_now))
         # the next block waits after its end command only as long as some feature's response
         # lag says its frames still count (a function of the past: predictable)

@@ -118,6 +118,8 @@ class _FeatureState:
     max_log_wealth: float = 0.0
     decided_at_s: float | None = None
     n_commands_at_decision: int | None = None
+    n_frames: int = 0  # frames scored with the feature's motion defined
+    n_moved: int = 0
 
 
 @dataclass
@@ -420,4 +422,6 @@ class RedrawBetting:
                     state.n_commands_at_decision = n_commands
                 state.counts[:, 0] += frames_per_lag[k]
                 state.counts[:, 1] += moved_per_lag[k]
+                state.n_frames += int(use[k].sum())
+                state.n_moved += int((use[k] & (m_block[k] > 0)).sum())
         self.history.append((float(due), wealth_now))
