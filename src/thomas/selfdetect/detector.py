@@ -10,6 +10,11 @@ computed (:mod:`thomas.selfdetect.variables`), and a test of independence decide
     frame grid (:func:`thomas.information.significance.circular_shift_mi` with masks: frames
     where M or D is undefined drop out of each shifted table). Valid for autocorrelated, bursty
     features as long as one of the series is roughly stationary.
+``gap-permutation`` (the default of ``thomas selfdetect``; no law needed)
+    an anytime-valid sequential test that bets, block by block of commands, that the real order
+    of the command gaps and joint sets explains the feature's motion better than random orders
+    of the same gaps and sets (:mod:`thomas.selfdetect.gap_permutation`): exact whenever the gaps
+    are i.i.d. from *any* law; one delay model per joint.
 ``schedule-redraw`` (the robot knows the law it babbles by)
     an anytime-valid sequential test: a test martingale per feature that bets, block by block,
     that the real schedule explains the feature's motion better than continuations re-drawn from
@@ -40,7 +45,7 @@ Circular-shift p-values count the null in clusters of neighbouring shifts
 (:func:`thomas.information.significance.declustered_p_values`): they cannot go below ``c / (n_null + c)`` (``c`` the cluster size,
 about 0.1-0.3 s of shifts), which is why these decisions need 40-80 s.
 
-**The sequential test** (``schedule-redraw``) needs no looks: the stream and :meth:`fit` score the
+**The sequential tests** (``gap-permutation``, ``schedule-redraw``) need no looks: the stream and :meth:`fit` score the
 same blocks (1 s), and a feature is declared self at the first block whose wealth reaches
 ``m / alpha``. Its ``self`` column is "declared by the end of the recording"; ``p_value`` is the
 anytime-valid ``1 / max_t W_t`` and ``q_value`` its Bonferroni adjustment.
@@ -712,8 +717,9 @@ class SelfDetector:
     Parameters
     ----------
     test : str or test instance
-        ``"circular-shift"`` (default), ``"schedule-redraw"`` (sequential, anytime-valid),
-        ``"g-test"`` or ``"p-star"``; or an instance from :data:`TESTS`.
+        ``"circular-shift"`` (default), ``"gap-permutation"`` (sequential, anytime-valid, no law),
+        ``"schedule-redraw"`` (sequential, anytime-valid, with ``law``), ``"g-test"`` or
+        ``"p-star"``; or an instance from :data:`TESTS`.
     alpha : float
         Error level in (0, 1): false discovery rate with ``correction="bh"``, family-wise error
         rate with ``"holm"``; for the sequential test always P(any false self) <= alpha.
