@@ -5,7 +5,9 @@
    DIR/video.mp4`` (defaults) scored against the truth: IoU with the pixels where
    ``self_share >= 0.1``, the share of the pixels where ``other_share >= 0.1`` in the mask, and of
    the never-moving pixels (no arm in any frame); the same for the BH set before the clean-up, and
-   for the mask the stream had at each look (IoU over video time).  Goal per run: IoU >= 0.8, other
+   for the mask the stream had at each look (IoU over video time); and the self pixels outside
+   the BH set, in regions with too few onsets to be tested (``self_untested``) or tested and not
+   declared (``self_not_bh``).  Goal per run: IoU >= 0.8, other
    < 5 %, never-moving < 1 %; the number of runs meeting it with a two-sided 95 % Clopper-Pearson
    interval.
 2. Speed (the first run, or ``--speed-video``): decoding + detection against real time, and against
@@ -78,8 +80,14 @@ def accuracy(runs: list[Path]) -> pd.DataFrame:
         iou_bh, other_bh, never_bh = scores(grid_pixels(results.bh_mask, side, (height, width)), truth)
         by_look = {f"iou_{t:g}s": scores(grid_pixels(look, side, (height, width)), truth)[0]
                    for t, look in zip(results.look_times_s, results.look_masks)}
+        self_pixels = truth["self_share"] >= SHARE_LEVEL
+        tested = grid_pixels(results.tested, side, (height, width))
+        bh = grid_pixels(results.bh_mask, side, (height, width))
+        missed_untested = (self_pixels & ~tested).sum() / max(self_pixels.sum(), 1)
+        missed_tested = (self_pixels & tested & ~bh).sum() / max(self_pixels.sum(), 1)
         duration = (results.n_frames - 1) / info.fps
         rows.append({"run": run.name, "duration_s": duration, "iou": iou, "other": other, "never": never,
+                     "self_untested": missed_untested, "self_not_bh": missed_tested,
                      "iou_bh": iou_bh, "other_bh": other_bh, "never_bh": never_bh,
                      "self_regions": int(results.mask.sum()), "tested": int(results.tested.sum()),
                      "realtime_x": duration / segmentation.processing_s,
