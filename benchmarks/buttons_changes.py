@@ -102,7 +102,15 @@ def one_seed(seed: int, family: str, moves: bool, robots=None, only_moves: bool 
         if forget:  # the checkpoint at 0 right after the forgetting is the one that counts
             curve[0] = float(frame.loc[frame.after_change != "", "success_rate"].iloc[0])
         train = result.pushes.loc[result.pushes.phase == "train"]
+        first = train.iloc[:25]
+        seen = first.observed_patch.to_numpy()
+        seen = seen[seen >= 0]
+        old_pressed = np.flatnonzero(robot.memory_counts.sum(axis=1) > 0)
         out["new_panel"][name] = {
+            "distinct_patches_first25": int(np.unique(seen).size),
+            "old_pressed_share_first25": float(np.isin(seen, old_pressed).mean()) if seen.size else None,
+            "forward_error_px_first25": float(np.nanmedian(first.forward_error_px)),
+            "exploring_share_first25": float(first.exploring.mean()),
             "curve": {int(k): v for k, v in curve.items()},
             "first25_train_ring_rate": float(train.buzzer_true.iloc[:25].mean()),
             "pushes_to_first_reliable": result.summary["pushes_to_first_reliable"],
@@ -185,6 +193,13 @@ def report(paths) -> None:
         to90 = [next((t for t in NEW_CHECKPOINTS if e["curve"][str(t)] >= 0.9), None) for e in entries]
         print(f"| {name} | " + " | ".join(cells) + f" | {_mean_ci([e['first25_train_ring_rate'] for e in entries])} | "
               f"{_km([e['pushes_to_first_reliable'] for e in entries], NEW_PUSHES)} | {_km(to90, NEW_PUSHES)} |")
+    print("\n| robot on the unseen panel, first 25 training pushes | distinct patches pressed | share on patches the "
+          "trained robot had pressed | median forward error (px) |\n|---|---|---|---|")
+    for name in ("carried", "fresh", "forward_only"):
+        entries = [r["new_panel"][name] for r in rows]
+        print(f"| {name} | {np.mean([e['distinct_patches_first25'] for e in entries]):.1f} | "
+              f"{_mean_ci([e['old_pressed_share_first25'] for e in entries])} | "
+              f"{np.nanmedian([e['forward_error_px_first25'] for e in entries]):.1f} |")
     carried = np.array([r["new_panel"]["carried"]["curve"]["0"] for r in rows])
     fresh = np.array([r["new_panel"]["fresh"]["curve"]["0"] for r in rows])
     print(f"\nsuccess at 0 pushes, carried / fresh: {carried.mean():.3f} / {fresh.mean():.3f} = "
