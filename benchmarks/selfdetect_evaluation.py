@@ -1,6 +1,6 @@
 """Self-detection in the simulated MuJoCo world over many seeds: accuracy and time to decision.
 
-Methods: MI + circular shift, the sequential schedule-redraw test (the world's own schedule law,
+Methods: the gap-permutation test (no law; also finds the joints), MI + circular shift, the sequential schedule-redraw test (the world's own schedule law,
 uniform gaps; it also finds which joints move each marker, scored against :data:`JOINT_TRUTH`), G-test, the
 seed's p* bound (all four with BH across features, alpha = 0.05; circular shift also with Holm's
 family-wise correction), and Stoytchev's
@@ -43,7 +43,9 @@ JOINT_TRUTH = {
     "fingertip": ("waist", "shoulder", "elbow", "wrist_pitch"),
 }
 
-METHODS = ("circular-shift", "circular-shift+holm", "schedule-redraw", "g-test", "p-star", "stoytchev")
+METHODS = ("gap-permutation", "circular-shift", "circular-shift+holm", "schedule-redraw", "g-test", "p-star", "stoytchev")
+#: Methods that also report which joints move each self marker.
+JOINT_METHODS = ("gap-permutation", "schedule-redraw")
 
 
 def evaluate_run(run, seed: int, false_move_rate: float = DEFAULT_FALSE_MOVE_RATE,
@@ -65,8 +67,8 @@ def evaluate_run(run, seed: int, false_move_rate: float = DEFAULT_FALSE_MOVE_RAT
                 options = {"law": UniformGaps(MIN_GAP_S, MAX_GAP_S)}
             test, _, correction = method.partition("+")
             detector = SelfDetector(
-                test=test, correction=correction or "bh", estimate_delay=method == "schedule-redraw", seed=seed,
-                threshold=threshold, joints=method == "schedule-redraw", **options
+                test=test, correction=correction or "bh", estimate_delay=method in JOINT_METHODS, seed=seed,
+                threshold=threshold, joints=method in JOINT_METHODS, **options
             )
             detector.fit(run.commands, run.tracks)
             decisions = {r.feature: r.decision for r in detector.results_}
@@ -87,11 +89,11 @@ def evaluate_run(run, seed: int, false_move_rate: float = DEFAULT_FALSE_MOVE_RAT
                     "joints_right": (
                         sum((j in JOINT_TRUTH.get(feature, ())) == (j in found_joints.get(feature, set()))
                             for j in sorted(set(run.commands["joint"])))
-                        if method == "schedule-redraw" and kind == "self" and decision == "self" else np.nan
+                        if method in JOINT_METHODS and kind == "self" and decision == "self" else np.nan
                     ),
                     "joints_total": (
                         run.commands["joint"].nunique()
-                        if method == "schedule-redraw" and kind == "self" and decision == "self" else np.nan
+                        if method in JOINT_METHODS and kind == "self" and decision == "self" else np.nan
                     ),
                     "method_seconds": seconds,
                 }
