@@ -21,6 +21,7 @@ unknown keys are refused, and so is every value whose ground truth would lie abo
 from __future__ import annotations
 
 import functools
+import inspect
 from dataclasses import asdict, dataclass
 
 import numpy as np
@@ -152,11 +153,13 @@ MIN_SPLITTING = 0.25
 """Smallest splitting factor ``beta`` of the folds: the jump, ``sqrt(3 beta)`` in state units, is
 then over four times the largest state noise (below it a "jump" is a smooth crossing)."""
 MAX_SPLITTING = 2.0
-"""Largest splitting factor ``beta`` of the folds (the stochastic fold's Euler step stays stable)."""
+"""Largest splitting factor ``beta`` of the folds."""
 MAX_RELAXATION = 0.3
 """Largest Euler step of the stochastic fold's gradient dynamics."""
 MAX_DYNAMIC_SD = 0.2
-"""Largest state noise of the stochastic fold (beyond it the state leaves the stable sheets)."""
+"""Largest state noise of the stochastic fold. Inside this box (``beta <= MAX_SPLITTING``, step
+``<= MAX_RELAXATION``) the explicit Euler dynamics stay finite (checked by property test in
+``tests/test_contract_params.py``); a larger step on a wider fold overshoots and diverges."""
 MIN_FOLD_STEPS = 10
 """Shortest stochastic fold (its onset is read off a 5-step moving average)."""
 _POSITIVE = Real(0.0, None, closed="neither")
@@ -226,11 +229,8 @@ def check_curve(kind: str, n_steps=300, **options) -> dict:
     return {"n_steps": n_steps, **given}
 
 
-
 def _defaults(kind: str) -> dict:
     """The generator's keyword defaults (and those of every noise model)."""
-    import inspect
-
     function = inspect.unwrap(CURVE_GENERATORS[kind])
     found = {name: p.default for name, p in inspect.signature(function).parameters.items()
              if p.default is not inspect.Parameter.empty}
