@@ -68,7 +68,7 @@ class ButtonLearner:
     Parameters
     ----------
     features : ndarray of shape (R * C, 459)
-        Patch features of the panel image (arm parked); the camera is fixed, so computed once.
+        Patch features of the first frame (arm parked); later frames come through :meth:`observe`.
     image_shape : (int, int)
         (H, W) of the camera image, pixels.
     action_low, action_high : ndarray of shape (d,)
