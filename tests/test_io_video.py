@@ -23,10 +23,11 @@ def pattern(k: int, height: int = 48, width: int = 64) -> np.ndarray:
 
 def write_video(path, frames, fps=FPS):
     imageio_ffmpeg = pytest.importorskip("imageio_ffmpeg")
+    lossless = ["-crf", "0", "-pix_fmt", "yuv444p"]
     writer = imageio_ffmpeg.write_frames(str(path), (frames[0].shape[1], frames[0].shape[0]), fps=fps,
                                          pix_fmt_in="gray", quality=None, macro_block_size=1,
-                                         output_params=["-crf", "0", "-pix_fmt", "yuv444p"] if str(path).endswith(".mkv")
-                                         else ["-crf", "12"], ffmpeg_log_level="error")
+                                         output_params=lossless if str(path).endswith(".mkv") else ["-crf", "12"],
+                                         ffmpeg_log_level="error")
     writer.send(None)
     for frame in frames:
         writer.send(np.ascontiguousarray(frame))
@@ -117,7 +118,8 @@ def write_json_mcap(path, n=20, topic="/cam"):
         raw = writer.register_schema("foxglove.RawImage", "jsonschema", b"{}")
         channel = writer.register_channel(topic, "json", compressed)
         raw_channel = writer.register_channel("/raw", "json", raw)
-        other = writer.register_channel("/thomas/commands", "json", writer.register_schema("thomas.MotorCommand", "jsonschema", b"{}"))
+        command_schema = writer.register_schema("thomas.MotorCommand", "jsonschema", b"{}")
+        other = writer.register_channel("/thomas/commands", "json", command_schema)
         for k in range(n):
             t_ns = int(1_700_000_000e9) + int(k * 1e9 / FPS)
             frame = pattern(k)
@@ -136,7 +138,8 @@ def test_mcap_json_compressed_and_raw_images(tmp_path):
     write_json_mcap(path)
     for topic in ("/cam", "/raw"):
         source = McapImages(path, topic)
-        assert source.info.fps == pytest.approx(FPS, rel=1e-6) and (source.info.width, source.info.height) == (64, 48)
+        assert source.info.fps == pytest.approx(FPS, rel=1e-6)
+        assert (source.info.width, source.info.height) == (64, 48)
         frames = list(source)
         assert len(frames) == 20 and source.first_time_s == pytest.approx(1.7e9)
         for k, (t, frame) in enumerate(frames):
@@ -178,11 +181,10 @@ def test_mcap_ros2_image_messages(tmp_path):
     pytest.importorskip("mcap_ros2")
     from mcap_ros2.writer import Writer
 
+    separator = "=" * 80 + "\n"
     msgdef = ("std_msgs/Header header\nuint32 height\nuint32 width\nstring encoding\nuint8 is_bigendian\n"
-              "uint32 step\nuint8[] data\n================================================================================\n"
-              "MSG: std_msgs/Header\nbuiltin_interfaces/Time stamp\nstring frame_id\n"
-              "================================================================================\n"
-              "MSG: builtin_interfaces/Time\nint32 sec\nuint32 nanosec\n")
+              "uint32 step\nuint8[] data\n" + separator + "MSG: std_msgs/Header\nbuiltin_interfaces/Time stamp\n"
+              "string frame_id\n" + separator + "MSG: builtin_interfaces/Time\nint32 sec\nuint32 nanosec\n")
     path = tmp_path / "ros.mcap"
     with open(path, "wb") as stream:
         writer = Writer(stream)

@@ -184,6 +184,13 @@ def test_bad_motion_options(options):
         RegionMotion(**options)
 
 
+@pytest.mark.parametrize("options", [dict(shift_step_s=0), dict(min_shift_s=5, max_shift_s=4), dict(alpha=1.0),
+                                     dict(min_onsets=0)])
+def test_bad_detector_options(options):
+    with pytest.raises(InputError):
+        RegionSelfDetector(**options)
+
+
 def test_frame_of_another_size_is_input_error():
     stream = RegionMotion(patch_px=5).stream(30.0, 20, 20)
     stream.update(np.zeros((20, 20), np.uint8))

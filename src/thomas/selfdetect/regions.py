@@ -239,7 +239,7 @@ class RegionSelfDetector:
     def __post_init__(self) -> None:
         if not 0 < self.alpha < 1:
             raise InputError(f"alpha must be in (0, 1), got {self.alpha!r}")
-        if not 0 < self.shift_step_s and 0 < self.min_shift_s <= self.max_shift_s:
+        if not (0 < self.shift_step_s and 0 < self.min_shift_s <= self.max_shift_s):
             raise InputError("need 0 < shift_step_s and 0 < min_shift_s <= max_shift_s, got "
                              f"{self.shift_step_s}, {self.min_shift_s}, {self.max_shift_s}")
         if int(self.min_onsets) != self.min_onsets or self.min_onsets < 1:

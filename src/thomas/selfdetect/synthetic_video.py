@@ -122,11 +122,11 @@ def synthetic_video(seed: int = 0, *, width: int = 160, height: int = 120, fps: 
     self_mask = np.zeros((height, width), dtype=bool)
     other_mask = np.zeros((height, width), dtype=bool)
     blobs = []
-    cells = [(r, c) for r in range(height // (blob_px + 2 * travel_px)) for c in range(width // (blob_px + 2 * travel_px))]
+    cell = blob_px + 2 * travel_px
+    cells = [(r, c) for r in range(height // cell) for c in range(width // cell)]
     if len(cells) < n_self + n_other:
         raise ValueError(f"a {width} x {height} frame holds only {len(cells)} blobs of {blob_px} px")
     chosen = rng.choice(len(cells), size=n_self + n_other, replace=False)
-    cell = blob_px + 2 * travel_px
     for number, index in enumerate(chosen):
         r, c = cells[index]
         axis = int(rng.integers(2))
