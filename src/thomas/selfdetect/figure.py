@@ -57,6 +57,7 @@ def plot_evidence(detector: SelfDetector, path: str | PathLike, n_points: int = 
     bottom.set_ylabel("-log10 p  (" + detector.test_.name + ")")
     bottom.set_xlabel("time  [s]")
     top.set_title("Self-detection evidence over time (solid: self; dot: stream decision)")
-    top.legend(fontsize=7, ncol=3, loc="upper left")
+    if not evidence.empty:  # a recording too short for any evidence draws empty axes, no legend
+        top.legend(fontsize=7, ncol=3, loc="upper left")
     figure.tight_layout()
     return save_figure(figure, path)
