@@ -34,10 +34,7 @@ def laws(draw):
     return ShiftedExponentialGaps(draw(positive), draw(positive))
 
 
-@settings(max_examples=60, deadline=None)
-@given(law=laws(), gaps=st.lists(positive, min_size=1, max_size=40),
-       tolerance=st.floats(min_value=0.0, max_value=0.2))
-def test_a_gap_outside_the_support_is_always_refused(law, gaps, tolerance):
+def _support_property(law, gaps, tolerance):
     times = np.concatenate([[0.0], np.cumsum(gaps)])
     observed = np.diff(np.unique(times))
     outside = (observed < law.min_gap_s - tolerance) | (observed > law.max_gap_s + tolerance)
@@ -52,10 +49,7 @@ def test_a_gap_outside_the_support_is_always_refused(law, gaps, tolerance):
             assert "do not fit" in str(error)
 
 
-@settings(max_examples=40, deadline=None)
-@given(law=laws(), seed=st.integers(0, 2**32 - 1), n=st.integers(2, 300),
-       tolerance=st.floats(min_value=1e-3, max_value=0.1))
-def test_the_true_law_with_clock_jitter_is_accepted(law, seed, n, tolerance):
+def _true_law_property(law, seed, n, tolerance):
     """Times drawn from the law and moved by up to tolerance / 2 each (gaps off by < tolerance)."""
     rng = np.random.default_rng(seed)
     times = np.cumsum(law.sample_gaps(n, rng))
@@ -63,9 +57,7 @@ def test_the_true_law_with_clock_jitter_is_accepted(law, seed, n, tolerance):
     law.check_gaps(np.sort(times), tolerance_s=tolerance)  # refused with probability < 1e-6
 
 
-@settings(max_examples=40, deadline=None)
-@given(law=laws(), truth=laws(), seed=st.integers(0, 2**32 - 1), n=st.integers(2, 200))
-def test_without_tolerance_the_fit_check_is_the_kolmogorov_smirnov_test(law, truth, seed, n):
+def _ks_property(law, truth, seed, n):
     rng = np.random.default_rng(seed)
     gaps = truth.sample_gaps(n, rng)
     times = np.concatenate([[0.0], np.cumsum(gaps)])
@@ -82,6 +74,32 @@ def test_without_tolerance_the_fit_check_is_the_kolmogorov_smirnov_test(law, tru
             law.check_gaps(times, tolerance_s=0.0)
     else:
         law.check_gaps(times, tolerance_s=0.0)
+
+
+def _support(examples):
+    return settings(max_examples=examples, deadline=None)(given(
+        law=laws(), gaps=st.lists(positive, min_size=1, max_size=40),
+        tolerance=st.floats(min_value=0.0, max_value=0.2))(_support_property))
+
+
+def _true_law(examples):
+    return settings(max_examples=examples, deadline=None)(given(
+        law=laws(), seed=st.integers(0, 2**32 - 1), n=st.integers(2, 300),
+        tolerance=st.floats(min_value=1e-3, max_value=0.1))(_true_law_property))
+
+
+def _ks(examples):
+    return settings(max_examples=examples, deadline=None)(given(
+        law=laws(), truth=laws(), seed=st.integers(0, 2**32 - 1), n=st.integers(2, 200))(_ks_property))
+
+
+# a few seconds in the default suite; ten times the examples under -m slow
+test_a_gap_outside_the_support_is_always_refused = _support(60)
+test_the_true_law_with_clock_jitter_is_accepted = _true_law(40)
+test_without_tolerance_the_fit_check_is_the_kolmogorov_smirnov_test = _ks(40)
+test_support_property_more_examples = pytest.mark.slow(_support(600))
+test_true_law_property_more_examples = pytest.mark.slow(_true_law(400))
+test_ks_property_more_examples = pytest.mark.slow(_ks(400))
 
 
 @pytest.mark.parametrize("text", ["uniform:0.08,0.25", "uniform:1,1", "uniform:1e-300,1e-299",
