@@ -100,19 +100,32 @@ def _fit(video, **options):
     return detector.fit(video.frames(), video.command_times_s, video.fps).results_
 
 
-def test_calibrated_without_self_regions():
-    """No self blob: regions of independent movers pass at about alpha; few recordings have any."""
+def _null_p_values(n_videos: int, first_seed: int):
     p_values, any_false = [], 0
-    for seed in range(10):
-        video = synthetic_video(100 + seed, width=120, height=90, duration_s=40, n_self=0, n_other=4,
+    for seed in range(first_seed, first_seed + n_videos):
+        video = synthetic_video(seed, width=120, height=90, duration_s=30, n_self=0, n_other=4,
                                 blob_px=10, travel_px=6)
         results = _fit(video, cleanup=False)
         p_values.append(results.p_value[results.tested])
         any_false += bool(results.bh_mask.any())
-    p = np.concatenate(p_values)
-    assert p.size > 300
-    assert np.mean(p <= 0.05) <= 0.05 + 0.03  # regions of one blob move together: ~40 independent units
-    assert any_false <= 2
+    return np.concatenate(p_values), any_false
+
+
+def test_calibrated_without_self_regions():
+    """No self blob: regions of independent movers pass at about alpha (a coarse check, 6 videos;
+    the slow test below is the precise one)."""
+    p, any_false = _null_p_values(6, 100)
+    assert p.size > 150
+    assert np.mean(p <= 0.05) <= 0.12  # ~24 blobs, each region of a blob shares its blob's fate
+    assert any_false <= 1
+
+
+@pytest.mark.slow
+def test_calibrated_without_self_regions_many_videos():
+    p, any_false = _null_p_values(40, 200)
+    assert np.mean(p <= 0.05) <= 0.05 + 0.025  # ~160 blobs: two standard errors
+    assert np.mean(p <= 0.01) <= 0.01 + 0.012
+    assert any_false <= 5  # P(any) <= alpha per video for BH with no self region: 40 x 0.05 = 2 expected
 
 
 def test_power_and_no_never_moving_region_under_flicker_and_noise():
