@@ -191,15 +191,19 @@ def g_statistics(moved: np.ndarray, total: np.ndarray) -> tuple[np.ndarray, np.n
         ``sum_ij n_ij log(n n_ij / (n_i. n_.j))``.
     pairs : ndarray of float64, shape (J,)
     """
-    moved = moved.astype(np.float64)
-    total = total.astype(np.float64)
-    still = total - moved
+    moved = np.asarray(moved, dtype=np.int64)
+    total = np.asarray(total, dtype=np.int64)
+    # counts are integers <= the table's n: x log x by lookup instead of a log per cell
+    n_log_n = xlogy(np.arange(int(total.max(initial=0)) + 1, dtype=np.float64),
+                    np.arange(int(total.max(initial=0)) + 1, dtype=np.float64))
     n = total.sum(axis=-1)
     n_moved = moved.sum(axis=-1)
+    cells = n_log_n[moved].sum(axis=-1) + n_log_n[total - moved].sum(axis=-1)
+    n = n.astype(np.float64)
+    n_moved = n_moved.astype(np.float64)
     n_still = n - n_moved
-    cells = xlogy(moved, moved).sum(axis=-1) + xlogy(still, still).sum(axis=-1)
     statistic = (cells - xlogy(n_moved, n_moved) - xlogy(n_still, n_still)
-                 - xlogy(total, total).sum(axis=-1) + xlogy(n, n))
+                 - n_log_n[total].sum(axis=-1) + xlogy(n, n))
     return np.maximum(statistic, 0.0), n
 
 
