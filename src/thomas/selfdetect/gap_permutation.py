@@ -57,8 +57,6 @@ import numpy as np
 
 from thomas.errors import InputError
 from thomas.selfdetect.sequential import (
-    DEFAULT_BETS,
-    DEFAULT_PRIOR_FRAMES,
     LAG_SMOOTHING,
     MIN_RATE,
     RESPONSE_SHARE,
@@ -66,11 +64,11 @@ from thomas.selfdetect.sequential import (
     _logsumexp,
     RedrawBetting,
 )
-from thomas.selfdetect.variables import DelayBinning, MovementThreshold, lagged_steps
+from thomas.selfdetect.variables import lagged_steps
 
 N_MODELS = 1
-"""Predictive models mixed in the wealth (a second one, each joint smoothed towards "no effect"
-instead of the pool, decided later on the development recordings)."""
+"""Predictive models mixed in the wealth (adding a second one, each joint smoothed towards "no
+effect" instead of the pool, made the decisions later on the development recordings)."""
 
 __all__ = ["DEFAULT_BLOCK_GAPS", "DEFAULT_FIRST_BLOCK_GAPS", "DEFAULT_N_PERMUTATIONS", "GapPermutationBetting"]
 
@@ -97,8 +95,8 @@ class GapPermutationBetting(RedrawBetting):
     first_block_gaps : int
         Gaps of the first block (>= 1; it mostly trains the model).
     lag_s : float or None
-        A block is scored once the frames up to its end command + this are in, seconds
-        (default: the delay cap of ``binning``).
+        Longest wait after a block's end command, seconds (default: the delay cap of
+        ``binning``); the wait is the features' longest response horizon plus a frame, at most this.
     n_permutations : int
         Random orders per block.
     bets : tuple of float
