@@ -10,7 +10,10 @@
    declared (``self_not_bh``).  Goal per run: IoU >= 0.8, other
    < 5 %, never-moving < 1 %; the number of runs meeting it with a two-sided 95 % Clopper-Pearson
    interval.
-2. Speed (the first run, or ``--speed-video``): decoding + detection against real time, and against
+   With ``--swap-commands``: each run's video against the *next* run's commands (an independent
+   schedule of the same law): no region should be self; the number of runs with any region in
+   the BH set and the regions and pixels declared.
+2. Speed (the first run): decoding + detection against real time, and against
    the plain reference in the same process: keep the whole (frames x regions) M matrix and test each
    moving region with the circular shift of the significance engine
    (:func:`thomas.information.significance.circular_shift_mi`, masked FFT) -- the batch version of
@@ -92,6 +95,19 @@ def accuracy(runs: list[Path]) -> pd.DataFrame:
                      "self_regions": int(results.mask.sum()), "tested": int(results.tested.sum()),
                      "realtime_x": duration / segmentation.processing_s,
                      "goal": iou >= GOAL_IOU and other < GOAL_OTHER and never < GOAL_NEVER, **by_look})
+    return pd.DataFrame(rows)
+
+
+def swapped(runs: list[Path]) -> pd.DataFrame:
+    """Each video against the next run's commands: a null on real rendered video."""
+    rows = []
+    for run, other in zip(runs, runs[1:] + runs[:1]):
+        commands = pd.read_csv(other / "commands.csv")
+        segmentation = segment_recording(commands, run / "video.mp4")
+        results = segmentation.results
+        rows.append({"video": run.name, "commands": other.name, "tested": int(results.tested.sum()),
+                     "bh_regions": int(results.bh_mask.sum()), "mask_regions": int(results.mask.sum()),
+                     "min_p": float(results.p_value[results.tested].min())})
     return pd.DataFrame(rows)
 
 
@@ -196,12 +212,19 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--runs", nargs="*", default=[], help="folders of thomas babble --record-video")
     parser.add_argument("--no-speed", action="store_true")
+    parser.add_argument("--swap-commands", action="store_true", help="the null on the runs' videos instead")
     parser.add_argument("--memory-minutes", type=float, default=0.0, help="0: skip the memory benchmark")
     parser.add_argument("--null", type=int, default=0, help="synthetic null videos for the calibration")
     parser.add_argument("--null-duration", type=float, default=30.0)
     args = parser.parse_args()
     runs = [Path(r) for r in args.runs]
-    if runs:
+    if runs and args.swap_commands:
+        table = swapped(runs)
+        print(table.to_string(index=False))
+        hit = int((table["bh_regions"] > 0).sum())
+        interval = binomtest(hit, len(table)).proportion_ci()
+        print(f"runs with any region in the BH set: {hit}/{len(table)} [{interval.low:.2f}, {interval.high:.2f}]")
+    elif runs:
         table = accuracy(runs)
         with pd.option_context("display.width", 200, "display.max_columns", 40):
             print(table.round(4).to_string(index=False))
