@@ -24,8 +24,8 @@
 4. Memory (``--memory-minutes``): peak traced memory (tracemalloc) of the stream over synthetic
    640 x 480 video (analysed at 320 x 240) for 1 minute and for the given number of minutes.
 
-Run:  flock /tmp/thomas-heavy.lock .venv/bin/python benchmarks/selfdetect_video.py --runs runs/video/s100 ...
-Timings are wall-clock on whatever machine runs it (noisy on a shared machine).
+Run:  .venv/bin/python benchmarks/selfdetect_video.py --runs runs/video/s100 runs/video/s101
+Timings are wall-clock on whatever machine runs it.
 """
 
 from __future__ import annotations
