@@ -204,6 +204,13 @@ def test_bad_detector_options(options):
         RegionSelfDetector(**options)
 
 
+def test_frames_out_of_time_order_are_input_error():
+    detector = RegionSelfDetector().start(30.0, 20, 20)
+    detector.update(1.0, np.zeros((20, 20), np.uint8))
+    with pytest.raises(InputError, match="not after the previous frame"):
+        detector.update(1.0, np.zeros((20, 20), np.uint8))
+
+
 def test_frame_of_another_size_is_input_error():
     stream = RegionMotion(patch_px=5).stream(30.0, 20, 20)
     stream.update(np.zeros((20, 20), np.uint8))

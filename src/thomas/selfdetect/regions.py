@@ -287,7 +287,11 @@ class RegionSelfDetector:
     def update(self, t_s: float, frame: np.ndarray) -> None:
         """Take the grey frame shown at ``t_s`` (s); frames in time order."""
         if self._t0_s is None:
-            self._t0_s = float(t_s)
+            self._t0_s = self._previous_t_s = float(t_s)
+        elif not t_s > self._previous_t_s:
+            raise InputError(f"frame {self._frame} at {t_s:.9g} s is not after the previous frame "
+                             f"({self._previous_t_s:.9g} s)")
+        self._previous_t_s = float(t_s)
         while (self._next_look < self._look_times.size
                and t_s - self._t0_s >= self._look_times[self._next_look] - 0.5 / self.fps_):
             self._look(float(self._look_times[self._next_look]))
