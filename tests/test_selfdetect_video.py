@@ -161,11 +161,9 @@ def test_memory_does_not_grow_with_length():
             next_command = next(commands, None)
         detector.update(t, frame)
         if round(t * video.fps) in (int(60 * video.fps), int(199 * video.fps)):
-            state = [v for v in vars(detector).values() if isinstance(v, np.ndarray)]
-            rings = sum(a.nbytes for a in detector._moved_ring if a is not None)
-            sizes[round(t)] = sum(a.nbytes for a in state) + rings
+            sizes[round(t)] = detector.nbytes
     assert sizes[199] <= sizes[60] * 1.05  # the count rows of regions that moved; nothing per frame
-    assert len(detector._looks) < 25
+    assert detector.results().look_times_s.size < 25
 
 
 def test_decision_times_and_looks():

@@ -126,6 +126,11 @@ class RegionMotionStream:
         self.threshold = float(motion.pixel_threshold) if self._noise_frames == 0 else None
 
     @property
+    def nbytes(self) -> int:
+        """Bytes of the frame ring (the last L + 1 frames)."""
+        return int(self._ring.nbytes)
+
+    @property
     def n_regions(self) -> int:
         return self.shape[0] * self.shape[1]
 

@@ -280,6 +280,14 @@ class RegionSelfDetector:
         self._look_times = look_times(LOOK_HORIZON_S)
         return self
 
+    @property
+    def nbytes(self) -> int:
+        """Bytes held by the stream's state (counts, rings, looks): bounded whatever the video's length."""
+        arrays = [self._moved, self._total, self._delay_ring, self._row_of, self._previous, self._onsets]
+        arrays += [a for a in self._moved_ring if a is not None]
+        arrays += [a for look in self._looks for a in look[1:]]
+        return int(sum(a.nbytes for a in arrays)) + self._motion.nbytes
+
     def command(self, t_s: float) -> None:
         """A motor command at ``t_s`` (s, on the frames' clock)."""
         self._last_command_s = max(self._last_command_s, float(t_s))
