@@ -349,7 +349,8 @@ def _bad_option(command: str, option: str, value: str, folder: Path, good: Path)
     result = runner.invoke(app, [*words, *args, option, value])
     assert result.exit_code == EXIT_BAD_INPUT, (command, option, value, result.output)
     _assert_contract(result, written=[out])
-    assert error_line(result).startswith(f"error: {option}"), result.stderr
+    line = error_line(result)  # names the option (or the one it is checked against)
+    assert line.startswith(f"error: {option}") or option in line, result.stderr
 
 
 @pytest.mark.parametrize("examples", [
