@@ -435,6 +435,9 @@ def selfdetect(
         return
     if mask is not None:
         raise InputError("--mask is for video input (a video file or --image-topic)", option="--mask")
+    if (patch, downscale) != (10, 2):
+        raise InputError("--patch and --downscale are for video input (a video file or --image-topic)",
+                         option="--patch" if patch != 10 else "--downscale")
     _check_recording_sources(commands, tracks)
     if test == "g-test":
         err_console.print("warning: --test g-test assumes independent frames; on real recordings it calls "
