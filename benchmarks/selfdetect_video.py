@@ -7,7 +7,8 @@
    the never-moving pixels (no arm in any frame); the same for the BH set before the clean-up, and
    for the mask the stream had at each look (IoU over video time); and the self pixels outside
    the BH set, in regions with too few onsets to be tested (``self_untested``) or tested and not
-   declared (``self_not_bh``).  Goal per run: IoU >= 0.8, other
+   declared (``self_not_bh``).  ``--crf N`` re-encodes every video with x264 at CRF N first (the
+   recorded videos are CRF 20; 35 shows strong blocking), for robustness to compression.  Goal per run: IoU >= 0.8, other
    < 5 %, never-moving < 1 %; the number of runs meeting it with a two-sided 95 % Clopper-Pearson
    interval.
    With ``--swap-commands``: each run's video against the *next* run's commands (an independent
@@ -70,12 +71,28 @@ def grid_pixels(grid: np.ndarray, side: int, shape: tuple[int, int]) -> np.ndarr
     return full
 
 
-def accuracy(runs: list[Path]) -> pd.DataFrame:
+def reencoded(video: Path, crf: int, folder: Path) -> Path:
+    """``video`` re-encoded with x264 at constant rate factor ``crf`` (stronger compression artefacts)."""
+    import subprocess
+
+    import imageio_ffmpeg
+
+    target = folder / f"{video.parent.name}-crf{crf}.mp4"
+    subprocess.run([imageio_ffmpeg.get_ffmpeg_exe(), "-y", "-loglevel", "error", "-i", str(video), "-c:v",
+                    "libx264", "-crf", str(crf), "-preset", "veryfast", str(target)], check=True)
+    return target
+
+
+def accuracy(runs: list[Path], crf: int | None = None) -> pd.DataFrame:
+    import tempfile
+
     rows = []
+    scratch = tempfile.TemporaryDirectory()
     for run in runs:
         truth = np.load(run / "truth.npz")
         commands = pd.read_csv(run / "commands.csv")
-        segmentation = segment_recording(commands, run / "video.mp4")
+        video = run / "video.mp4" if crf is None else reencoded(run / "video.mp4", crf, Path(scratch.name))
+        segmentation = segment_recording(commands, video)
         results, info = segmentation.results, segmentation.info
         height, width = truth["self_share"].shape
         iou, other, never = scores(segmentation.pixel_mask(), truth)
@@ -213,6 +230,7 @@ def main() -> None:
     parser.add_argument("--runs", nargs="*", default=[], help="folders of thomas babble --record-video")
     parser.add_argument("--no-speed", action="store_true")
     parser.add_argument("--swap-commands", action="store_true", help="the null on the runs' videos instead")
+    parser.add_argument("--crf", type=int, default=None, help="re-encode the videos at this x264 CRF first")
     parser.add_argument("--memory-minutes", type=float, default=0.0, help="0: skip the memory benchmark")
     parser.add_argument("--null", type=int, default=0, help="synthetic null videos for the calibration")
     parser.add_argument("--null-duration", type=float, default=30.0)
@@ -225,7 +243,7 @@ def main() -> None:
         interval = binomtest(hit, len(table)).proportion_ci()
         print(f"runs with any region in the BH set: {hit}/{len(table)} [{interval.low:.2f}, {interval.high:.2f}]")
     elif runs:
-        table = accuracy(runs)
+        table = accuracy(runs, args.crf)
         with pd.option_context("display.width", 200, "display.max_columns", 40):
             print(table.round(4).to_string(index=False))
         met = int(table["goal"].sum())
