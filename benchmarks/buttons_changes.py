@@ -238,6 +238,8 @@ def main(argv=None) -> None:
     if out.exists():
         done = {json.loads(line)["seed"] for line in out.read_text().splitlines() if line.strip()}
     todo = [s for s in seeds if s not in done]
+    if args.only_moves:  # the seeds whose trained robot was saved
+        todo = [s for s in todo if (Path(args.robots) / str(s) / "robot.json").is_file()]
     if args.workers > 1:
         from concurrent.futures import ProcessPoolExecutor, as_completed
 
