@@ -22,7 +22,8 @@
 3. Calibration (``--null N``): N synthetic videos (``thomas.selfdetect.synthetic_video``, 120 x 90,
    4 blobs moving on their own schedules, no self blob) of ``--null-duration`` s: the share of
    tested regions with p <= 0.01, 0.05, 0.1, and the videos with any region in the BH set.
-4. Memory (``--memory-minutes``): peak traced memory (tracemalloc) of the stream over synthetic
+4. Memory (``--memory-minutes``, and ``--long-video K``: the runs' videos joined K times over into
+   one file, through ``segment_recording`` like ``thomas selfdetect``): peak traced memory (tracemalloc) of the stream over synthetic
    640 x 480 video (analysed at 320 x 240) for 1 minute and for the given number of minutes.
 
 Run:  .venv/bin/python benchmarks/selfdetect_video.py --runs runs/video/s100 runs/video/s101
@@ -209,6 +210,42 @@ def calibration(n_videos: int, duration_s: float, first_seed: int = 1000) -> dic
             "videos_with_any_false": f"{any_false}/{n_videos} [{interval.low:.3f}, {interval.high:.3f}]"}
 
 
+def long_video(runs: list[Path], repeat: int) -> dict:
+    """Peak traced memory of ``thomas selfdetect`` on the first run alone and on all runs concatenated.
+
+    The videos are joined without re-encoding (ffmpeg concat), ``repeat`` times over, and every
+    run's commands shifted by the frames before it (k / fps: the concatenated file's clock).
+    """
+    import subprocess
+    import tempfile
+
+    import imageio_ffmpeg
+
+    out = {}
+    with tempfile.TemporaryDirectory() as scratch:
+        listing, commands, offset_s = Path(scratch) / "list.txt", [], 0.0
+        parts = runs * repeat
+        listing.write_text("".join(f"file '{(run / 'video.mp4').resolve()}'\n" for run in parts))
+        for run in parts:
+            table = pd.read_csv(run / "commands.csv")
+            commands.append(table.assign(t=table["t"] + offset_s))
+            offset_s += sum(1 for _ in VideoFile(run / "video.mp4", downscale=8)) / 30.0
+        joined = Path(scratch) / "long.mp4"
+        subprocess.run([imageio_ffmpeg.get_ffmpeg_exe(), "-y", "-loglevel", "error", "-f", "concat", "-safe", "0",
+                        "-i", str(listing), "-c", "copy", str(joined)], check=True)
+        for name, video, table in (("first run", runs[0] / "video.mp4", pd.read_csv(runs[0] / "commands.csv")),
+                                   ("concatenated", joined, pd.concat(commands, ignore_index=True))):
+            tracemalloc.start()
+            segmentation = segment_recording(table, video)
+            _, peak = tracemalloc.get_traced_memory()
+            tracemalloc.stop()
+            duration = (segmentation.results.n_frames - 1) / segmentation.info.fps
+            out[name] = {"video_s": round(duration, 1), "peak_mb": round(peak / 1e6, 1),
+                         "processing_s": round(segmentation.processing_s, 1),
+                         "self_regions": int(segmentation.results.mask.sum())}
+    return out
+
+
 def memory(minutes: float) -> dict:
     out = {}
     for length in (1.0, minutes):
@@ -231,6 +268,8 @@ def main() -> None:
     parser.add_argument("--no-speed", action="store_true")
     parser.add_argument("--swap-commands", action="store_true", help="the null on the runs' videos instead")
     parser.add_argument("--crf", type=int, default=None, help="re-encode the videos at this x264 CRF first")
+    parser.add_argument("--long-video", type=int, default=0,
+                        help="memory on the runs' videos joined this many times over (0: skip)")
     parser.add_argument("--memory-minutes", type=float, default=0.0, help="0: skip the memory benchmark")
     parser.add_argument("--null", type=int, default=0, help="synthetic null videos for the calibration")
     parser.add_argument("--null-duration", type=float, default=30.0)
@@ -255,6 +294,8 @@ def main() -> None:
         print(f"runs meeting the goal: {met}/{len(table)} [{interval.low:.2f}, {interval.high:.2f}]")
         if not args.no_speed:
             print("\nspeed:", speed(runs[0] / "video.mp4", pd.read_csv(runs[0] / "commands.csv")))
+    if runs and args.long_video > 0:
+        print("\nlong video:", long_video(runs, args.long_video))
     if args.null > 0:
         print("\ncalibration:", calibration(args.null, args.null_duration))
     if args.memory_minutes > 0:
