@@ -149,31 +149,53 @@ def null(n: int, first_seed: int, methods=METHODS) -> None:
     print(f"({time.perf_counter() - started:.0f} s)")
 
 
+def _resident_mib() -> float:
+    """Current resident memory of this process, MiB (Linux ``/proc/self/statm``)."""
+    import os
+
+    with open("/proc/self/statm") as handle:
+        pages = int(handle.read().split()[1])
+    return pages * os.sysconf("SC_PAGE_SIZE") / 2**20
+
+
 def stream_speed(minutes: float, n_features: int = 100, fps: float = 30.0) -> None:
     """Stream a long recording frame by frame through ``SelfDetector.update`` (gap-permutation):
-    wall time per simulated minute, first against last, and the real-time factor."""
-    import resource
-
+    wall time per simulated minute, the real-time factor, the frames the stream keeps and the
+    resident memory at the end of each minute (the input is converted to frames one minute at a
+    time, so the memory is the detector's plus the generated tables, which stay constant)."""
     n_other = max(n_features - 12, 0)
     recording = synthetic_recording(
         5, duration_s=60.0 * minutes + 1.0, fps=fps, n_arm=5, n_hand=1, n_other_robot=n_other // 2,
         n_other_agent=2, n_static=n_other - n_other // 2, n_drift=4, babbling="single",
     )
-    frames = frames_from_tables(recording.commands[["t"]], recording.tracks)
+    commands, tracks = recording.commands[["t"]], recording.tracks
     detector = SelfDetector(test="gap-permutation", joints=False, estimate_delay=False)
+    track_t = tracks["t"].to_numpy()
+    command_t = commands["t"].to_numpy()
     per_minute = []
-    started = time.perf_counter()
-    minute_end = frames[0].t + 60.0
-    for frame in frames:
-        detector.update(frame)
-        if frame.t >= minute_end:
-            per_minute.append((time.perf_counter() - started, resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 2**10))
-            started = time.perf_counter()
-            minute_end += 60.0
-    n = recording.tracks["feature"].nunique()
+    previous_last = -np.inf
+    for k in range(int(np.ceil(recording.duration_s / 60.0))):
+        part = tracks.iloc[np.searchsorted(track_t, 60.0 * k): np.searchsorted(track_t, 60.0 * (k + 1))]
+        if not len(part):
+            continue
+        # a command belongs to the first frame at or after it: those after the previous part's
+        # last frame, up to this part's last frame
+        last = float(part["t"].iloc[-1])
+        issued = commands.iloc[np.searchsorted(command_t, previous_last, side="right"):
+                               np.searchsorted(command_t, last, side="right")]
+        previous_last = last
+        frames = frames_from_tables(issued, part)
+        started = time.perf_counter()
+        for frame in frames:
+            detector.update(frame)
+        seconds = time.perf_counter() - started
+        if len(frames) >= 0.9 * 60.0 * fps:  # whole minutes only
+            per_minute.append((seconds, detector._stream.grid.frames.size, _resident_mib()))
+    n = tracks["feature"].nunique()
     print(f"\n## Streaming: {minutes:g} min, {fps:g} fps, {n} features, gap-permutation, update() per frame")
-    for k, (seconds, mib) in enumerate(per_minute, 1):
-        print(f"minute {k}: {seconds:.2f} s wall ({60.0 / seconds:.0f}x real time), peak resident {mib:.0f} MiB")
+    for k, (seconds, kept, mib) in enumerate(per_minute, 1):
+        print(f"minute {k}: {seconds:.2f} s wall ({60.0 / seconds:.0f}x real time), "
+              f"{kept} frames kept, resident {mib:.0f} MiB")
 
 
 def speed(repeats: int = 3) -> None:

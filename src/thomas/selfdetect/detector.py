@@ -650,21 +650,35 @@ class Frame:
 
 class _GrowingGrid:
     """A stream's frame times and positions, appended in place (amortised O(features) per frame:
-    the arrays double when full, so no frame rebuilds the grid)."""
+    the arrays double when full, so no frame rebuilds the grid). :meth:`drop_before` forgets
+    old frames; their space is reused once they fill half the arrays, so a stream that drops
+    what its test no longer reads keeps bounded memory."""
 
     def __init__(self) -> None:
         self.names: list[str] = []
         self.rows: dict[str, int] = {}
-        self.n = 0
+        self.n = 0  # end of the kept frames in the arrays
+        self.start = 0  # first kept frame
         self._frames = np.zeros(1024)
         self._positions = np.full((8, 1024, 2), np.nan)
 
+    def drop_before(self, t: float) -> None:
+        """Forget the frames before time ``t`` (seconds)."""
+        self.start += int(np.searchsorted(self._frames[self.start : self.n], t, side="left"))
+
     def append(self, t: float, positions: Mapping[str, tuple[float, float]]) -> None:
         if self.n == self._frames.size:
-            self._frames = np.concatenate([self._frames, np.zeros(self._frames.size)])
-            grown = np.full((self._positions.shape[0], 2 * self._positions.shape[1], 2), np.nan)
-            grown[:, : self.n] = self._positions[:, : self.n]
-            self._positions = grown
+            if 2 * self.start >= self._frames.size:  # reuse the dropped half
+                live = self.n - self.start
+                self._frames[:live] = self._frames[self.start : self.n]
+                self._positions[:, :live] = self._positions[:, self.start : self.n]
+                self._positions[:, live:] = np.nan
+                self.n, self.start = live, 0
+            else:
+                self._frames = np.concatenate([self._frames, np.zeros(self._frames.size)])
+                grown = np.full((self._positions.shape[0], 2 * self._positions.shape[1], 2), np.nan)
+                grown[:, : self.n] = self._positions[:, : self.n]
+                self._positions = grown
         self._frames[self.n] = t
         for name, (x, y) in positions.items():
             row = self.rows.get(str(name))
@@ -679,11 +693,13 @@ class _GrowingGrid:
 
     @property
     def frames(self) -> np.ndarray:
-        return self._frames[: self.n]
+        return self._frames[self.start : self.n]
 
     def view(self) -> tuple[tuple[str, ...], np.ndarray, np.ndarray]:
-        """Features (in order of appearance), frame times (N,) and positions (K, N, 2): views, no copy."""
-        return tuple(self.names), self._frames[: self.n], self._positions[: len(self.names), : self.n]
+        """Features (in order of appearance), kept frame times (N,) and positions (K, N, 2):
+        views, no copy."""
+        return (tuple(self.names), self._frames[self.start : self.n],
+                self._positions[: len(self.names), self.start : self.n])
 
 
 @dataclass
@@ -957,11 +973,14 @@ class SelfDetector:
                 stream.monitor = self.test_.monitor(
                     np.asarray(stream.commands), float(self.alpha), self.threshold_, self.binning_
                 )
+                stream.monitor.keep_history = False  # constant memory: the stream keeps no history
             if frame.t < stream.monitor.next_due_s(stream.commands[0], stream.commands):
                 return None
             features, frames_s, positions = grid.view()
             if not stream.monitor.advance(features, frames_s, positions, np.asarray(stream.distinct_commands)):
                 return None
+            # keep only the frames a later block or threshold refresh reads
+            grid.drop_before(stream.monitor.keep_from_s(float(frame.t)))
             stream.last = self._stream_results(features)
             return stream.last
         if frame.t - grid.frames[0] < self.look_schedule_.time(len(stream.looks) + 1) - 1e-9:

@@ -151,7 +151,8 @@ class GapPermutationBetting(RedrawBetting):
         self._median_dt = math.nan
         self._lag_frames = 1
         self._seen: set[str] = set()
-        self._seen_upto = 0
+        self._seen_upto_s = -math.inf
+        self._first_frame_s = None
         self._commands = np.zeros(0)
         self._wait_s = self.lag
         self.history = []
@@ -164,6 +165,13 @@ class GapPermutationBetting(RedrawBetting):
         commands = self._commands if command_times_s is None else np.unique(np.asarray(command_times_s, float))
         _, end = self._bounds(self._next_block)
         return float(commands[end]) + self._wait_s if end < commands.size else math.inf
+
+    def keep_from_s(self, latest_s: float) -> float:
+        """Earliest frame time (seconds) any later block or threshold refresh reads: the next
+        block's anchor command less a margin (a stream may drop the frames before it)."""
+        anchor, _ = self._bounds(self._next_block)
+        start = float(self._commands[anchor]) if anchor < self._commands.size else latest_s
+        return min(start - self._frame_margin_s(), self._refresh_keep_s(latest_s))
 
     def _bounds(self, block: int) -> tuple[int, int]:
         """Anchor and end command of a block: the first has ``first_block_gaps`` gaps, the others
@@ -267,9 +275,10 @@ class GapPermutationBetting(RedrawBetting):
         if self.n_features is not None:
             m = self.n_features
         else:
-            window_seen = np.isfinite(positions[:, self._seen_upto : hi, 0]).any(axis=1)
+            upto = int(np.searchsorted(frames_s, self._seen_upto_s, side="left"))
+            window_seen = np.isfinite(positions[:, upto:hi, 0]).any(axis=1)
             self._seen.update(name for name, hit in zip(features, window_seen) if hit)
-            self._seen_upto = max(self._seen_upto, hi)
+            self._seen_upto_s = max(self._seen_upto_s, due)
             m = max(len(self._seen), 1)
         decide_log = math.log(m / self.alpha)
         width = self.binning.bin_width_s
@@ -363,7 +372,8 @@ class GapPermutationBetting(RedrawBetting):
             state.counts[..., 1] += moved_per_lag[k]
             state.n_frames += int(scored_frames[k])
             state.n_moved += int(scored_moves[k])
-        self.history.append((due, wealth_now))
+        if self.keep_history:
+            self.history.append((due, wealth_now))
         # the next block waits after its end command only as long as some feature's response
         # lag says its frames still count (a function of the past: predictable)
         _, _, responds = self._model(features, n_joints, n_lags)

@@ -94,7 +94,23 @@ RESPONSE_SHARE = 0.5
 MIN_RATE = 1e-4
 """Model probabilities are kept in [MIN_RATE, 1 - MIN_RATE]."""
 FIRST_REFRESH_S = 1.0
-"""Movement thresholds are re-estimated at this many seconds x 2^k after the first frame."""
+"""Movement thresholds are re-estimated at this many seconds x 2^k after the first frame (up to
+:data:`REFRESH_WINDOW_S`)."""
+REFRESH_WINDOW_S = 128.0
+"""Thresholds are estimated from at most this many seconds of frames before the refresh time;
+after it they are re-estimated every ``REFRESH_WINDOW_S`` (so a stream keeps a bounded window)."""
+KEEP_MARGIN_S = 1.0
+"""Frames kept before the next block's first frame (the movement window looks back ~0.1 s)."""
+
+
+def _refresh_point(due: float, origin: float) -> float:
+    """The latest threshold-refresh time <= ``due`` (seconds; ``origin`` the first frame's)."""
+    elapsed = due - origin
+    if elapsed < FIRST_REFRESH_S:
+        return due
+    if elapsed < REFRESH_WINDOW_S:
+        return origin + FIRST_REFRESH_S * 2.0 ** math.floor(math.log2(elapsed / FIRST_REFRESH_S))
+    return origin + REFRESH_WINDOW_S * math.floor(elapsed / REFRESH_WINDOW_S)
 
 
 def _logsumexp(values: np.ndarray, axis: int) -> np.ndarray:
@@ -151,6 +167,9 @@ class RedrawBetting:
     seed : int
         Seeds the re-drawn continuations.
 
+    keep_history : bool
+        Record :attr:`history` (a stream that must keep constant memory turns it off).
+
     Attributes
     ----------
     history : list of (float, dict)
@@ -168,6 +187,7 @@ class RedrawBetting:
     prior_frames: float = DEFAULT_PRIOR_FRAMES
     n_features: int | None = None
     seed: int = 0
+    keep_history: bool = True
 
     def __post_init__(self) -> None:
         if not isinstance(self.law, RenewalLaw):
@@ -191,7 +211,8 @@ class RedrawBetting:
         self._median_dt = math.nan
         self._lag_frames = 1
         self._seen: set[str] = set()
-        self._seen_upto = 0
+        self._seen_upto_s = -math.inf
+        self._first_frame_s: float | None = None
         self.history: list[tuple[float, dict[str, float]]] = []
 
     # ----------------------------------------------------------------------------- public
@@ -264,24 +285,45 @@ class RedrawBetting:
         return float(_logsumexp(log_wealth, axis=0) - math.log(len(self.bets)))
 
     def _refresh(self, features, frames_s, positions, due: float) -> None:
-        """Thresholds from the frames before the latest refresh time <= due."""
-        elapsed = due - float(frames_s[0])
-        if elapsed < FIRST_REFRESH_S:
-            point = due
-        else:
-            point = float(frames_s[0]) + FIRST_REFRESH_S * 2.0 ** math.floor(math.log2(elapsed / FIRST_REFRESH_S))
+        """Thresholds from the frames in ``[point - REFRESH_WINDOW_S, point)``, ``point`` the
+        latest refresh time <= due (1, 2, 4, ... s after the first frame, then every
+        :data:`REFRESH_WINDOW_S`)."""
+        if self._first_frame_s is None:
+            self._first_frame_s = float(frames_s[0])
+        origin = self._first_frame_s
+        point = _refresh_point(due, origin)
         if self._refresh_at == point and all(f in self._thresholds for f in features):
             return
         self._refresh_at = point
+        lo = int(np.searchsorted(frames_s, point - REFRESH_WINDOW_S, side="left"))
         n = int(np.searchsorted(frames_s, point, side="left"))
-        n = max(n, min(2, frames_s.size))
-        consecutive = consecutive_frames(frames_s[:n], self.threshold.gap_factor)
-        jitter = jitter_scale(positions[:, :n], consecutive)
+        n = max(n, min(lo + 2, frames_s.size))
+        consecutive = consecutive_frames(frames_s[lo:n], self.threshold.gap_factor)
+        jitter = jitter_scale(positions[:, lo:n], consecutive)
         scaled = np.where(np.isfinite(jitter), jitter * self.threshold.jitter_multiplier, 0.0)
         values = np.maximum(self.threshold.min_threshold_px, scaled)
         self._thresholds = {name: float(v) for name, v in zip(features, values)}
-        self._median_dt = float(np.median(np.diff(frames_s[:n]))) if n >= 2 else math.nan
+        self._median_dt = float(np.median(np.diff(frames_s[lo:n]))) if n - lo >= 2 else math.nan
         self._lag_frames = self.threshold.lag(self._median_dt)
+
+    def _refresh_keep_s(self, latest_s: float) -> float:
+        """Earliest frame time a later threshold refresh can read, seconds."""
+        if self._first_frame_s is None:
+            return -math.inf
+        elapsed = latest_s - self._first_frame_s
+        if elapsed < 2 * REFRESH_WINDOW_S:
+            return self._first_frame_s
+        return self._first_frame_s + REFRESH_WINDOW_S * (math.floor(elapsed / REFRESH_WINDOW_S) - 1)
+
+    def _frame_margin_s(self) -> float:
+        frame_s = self._median_dt if np.isfinite(self._median_dt) else 0.0
+        return max(KEEP_MARGIN_S, 10.0 * frame_s)
+
+    def keep_from_s(self, latest_s: float) -> float:
+        """Earliest frame time (seconds) any later block or refresh reads; a stream may drop
+        the frames before it (``latest_s``: the latest frame's time)."""
+        start = (self._origin if self._origin is not None else -math.inf) + self._next_block * self.block_s
+        return min(start - self._frame_margin_s(), self._refresh_keep_s(latest_s))
 
     def _lag_weights(self, features, n_lags: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """The noisy-OR model from past counts (see the module docstring).
@@ -341,9 +383,10 @@ class RedrawBetting:
         if self.n_features is not None:
             m = self.n_features
         else:
-            window_seen = np.isfinite(positions[:, self._seen_upto : hi, 0]).any(axis=1)
+            upto = int(np.searchsorted(frames_s, self._seen_upto_s, side="left"))
+            window_seen = np.isfinite(positions[:, upto:hi, 0]).any(axis=1)
             self._seen.update(name for name, hit in zip(features, window_seen) if hit)
-            self._seen_upto = max(self._seen_upto, hi)
+            self._seen_upto_s = max(self._seen_upto_s, float(due))
             m = max(len(self._seen), 1)
         decide_log = math.log(m / self.alpha)
         wealth_now: dict[str, float] = {}
@@ -424,4 +467,5 @@ class RedrawBetting:
                 state.counts[:, 1] += moved_per_lag[k]
                 state.n_frames += int(use[k].sum())
                 state.n_moved += int((use[k] & (m_block[k] > 0)).sum())
-        self.history.append((float(due), wealth_now))
+        if self.keep_history:
+            self.history.append((float(due), wealth_now))
