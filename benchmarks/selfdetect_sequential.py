@@ -160,7 +160,7 @@ def _resident_mib() -> float:
 
 def stream_speed(minutes: float, n_features: int = 100, fps: float = 30.0) -> None:
     """Stream a long recording frame by frame through ``SelfDetector.update`` (gap-permutation):
-    wall time per simulated minute, the real-time factor, the frames the stream keeps and the
+    wall and CPU time per simulated minute, the real-time factors, the frames the stream keeps and the
     resident memory at the end of each minute (the input is converted to frames one minute at a
     time, so the memory is the detector's plus the generated tables, which stay constant)."""
     n_other = max(n_features - 12, 0)
@@ -185,17 +185,17 @@ def stream_speed(minutes: float, n_features: int = 100, fps: float = 30.0) -> No
                                np.searchsorted(command_t, last, side="right")]
         previous_last = last
         frames = frames_from_tables(issued, part)
-        started = time.perf_counter()
+        started, cpu = time.perf_counter(), time.process_time()
         for frame in frames:
             detector.update(frame)
-        seconds = time.perf_counter() - started
+        seconds, cpu = time.perf_counter() - started, time.process_time() - cpu
         if len(frames) >= 0.9 * 60.0 * fps:  # whole minutes only
-            per_minute.append((seconds, detector._stream.grid.frames.size, _resident_mib()))
+            per_minute.append((seconds, cpu, detector._stream.grid.frames.size, _resident_mib()))
     n = tracks["feature"].nunique()
     print(f"\n## Streaming: {minutes:g} min, {fps:g} fps, {n} features, gap-permutation, update() per frame")
-    for k, (seconds, kept, mib) in enumerate(per_minute, 1):
-        print(f"minute {k}: {seconds:.2f} s wall ({60.0 / seconds:.0f}x real time), "
-              f"{kept} frames kept, resident {mib:.0f} MiB")
+    for k, (seconds, cpu, kept, mib) in enumerate(per_minute, 1):
+        print(f"minute {k}: {seconds:.2f} s wall ({60.0 / seconds:.0f}x real time), {cpu:.2f} s CPU "
+              f"({60.0 / cpu:.0f}x), {kept} frames kept, resident {mib:.0f} MiB")
 
 
 def speed(repeats: int = 3) -> None:

@@ -974,7 +974,7 @@ class SelfDetector:
                     np.asarray(stream.commands), float(self.alpha), self.threshold_, self.binning_
                 )
                 stream.monitor.keep_history = False  # constant memory: the stream keeps no history
-            if frame.t < stream.monitor.next_due_s(stream.commands[0], stream.commands):
+            if frame.t < stream.monitor.next_due_s(stream.commands[0], stream.distinct_commands):
                 return None
             features, frames_s, positions = grid.view()
             if not stream.monitor.advance(features, frames_s, positions, np.asarray(stream.distinct_commands)):

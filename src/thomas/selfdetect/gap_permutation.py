@@ -161,10 +161,11 @@ class GapPermutationBetting(RedrawBetting):
 
     def next_due_s(self, first_command_s: float, command_times_s=None) -> float:
         """When the next block can be scored (seconds): its end command + the lag; ``inf`` while
-        its end command has not come (``command_times_s``: the commands so far)."""
-        commands = self._commands if command_times_s is None else np.unique(np.asarray(command_times_s, float))
+        its end command has not come (``command_times_s``: the distinct command times so far,
+        increasing; read at one index, so the cost per frame does not grow with the stream)."""
+        commands = self._commands if command_times_s is None else command_times_s
         _, end = self._bounds(self._next_block)
-        return float(commands[end]) + self._wait_s if end < commands.size else math.inf
+        return float(commands[end]) + self._wait_s if end < len(commands) else math.inf
 
     def keep_from_s(self, latest_s: float) -> float:
         """Earliest frame time (seconds) any later block or threshold refresh reads: the next
