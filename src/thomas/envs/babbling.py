@@ -80,11 +80,15 @@ class MotorBabblingEnv(gym.Env):
         ``render()`` returns the current camera image (rendered if needed).
     obs_type : {"rgb", "markers"}
         What the observation is.
+    robot : RobotModel, optional
+        Another body in place of the robot's arm (:func:`thomas.sim.robot_model.load_robot_model`):
+        the action has one component per hinge joint, mapped onto its babbling box.
     """
 
     metadata = {"render_modes": ["rgb_array"], "render_fps": 30}
 
-    def __init__(self, fps: float = 30.0, render_mode: str | None = None, obs_type: str = "rgb") -> None:
+    def __init__(self, fps: float = 30.0, render_mode: str | None = None, obs_type: str = "rgb",
+                 robot=None) -> None:
         if render_mode not in (None, "rgb_array"):
             raise ValueError(f"render_mode must be None or 'rgb_array' (headless), got {render_mode!r}")
         if obs_type not in OBS_TYPES:
@@ -94,8 +98,10 @@ class MotorBabblingEnv(gym.Env):
         self.render_mode = render_mode
         self.obs_type = obs_type
         self.fps = float(fps)
-        self.world = World(second_arm=True, static_markers=True)
+        self.world = World(second_arm=True, static_markers=True, robot=robot, marker_camera=BABBLING_CAMERA)
         self.camera = EyeCamera(self.world, BABBLING_CAMERA)
+        low, high = (ROBOT_BABBLE_LOW, ROBOT_BABBLE_HIGH) if robot is None else (self.world.robot.low,
+                                                                                 self.world.robot.high)
         n_markers = len(self.world.markers)
         if obs_type == "rgb":
             self.observation_space = spaces.Box(0, 255, (IMAGE_HEIGHT, IMAGE_WIDTH, 3), np.uint8)
@@ -106,9 +112,9 @@ class MotorBabblingEnv(gym.Env):
                                          dtype=np.float64),
                 "visible": spaces.MultiBinary(n_markers),
             })
-        self.action_space = spaces.Box(-1.0, 1.0, (5,), np.float32)
-        self._centre = 0.5 * (ROBOT_BABBLE_LOW + ROBOT_BABBLE_HIGH)
-        self._half = 0.5 * (ROBOT_BABBLE_HIGH - ROBOT_BABBLE_LOW)
+        self.action_space = spaces.Box(-1.0, 1.0, (len(low),), np.float32)
+        self._centre = 0.5 * (low + high)
+        self._half = 0.5 * (high - low)
         self._frame: np.ndarray | None = None
         self._rendered_qpos: np.ndarray | None = None
         self._move: MinJerkMove | None = None
@@ -118,18 +124,19 @@ class MotorBabblingEnv(gym.Env):
 
     # --- actions -------------------------------------------------------------------------------
     def joint_targets(self, action) -> np.ndarray:
-        """Map a normalised (5,) action to joint targets (rad); ValueError if outside the space."""
+        """Map a normalised (n_joints,) action to joint targets (rad); ValueError if outside the space."""
         a = np.asarray(action, dtype=float)
-        if a.shape != (5,) or not np.all(np.isfinite(a)):
-            raise ValueError(f"action must be 5 finite numbers, got {a!r}")
+        n = len(self._centre)
+        if a.shape != (n,) or not np.all(np.isfinite(a)):
+            raise ValueError(f"action must be {n} finite numbers, got {a!r}")
         outside = np.flatnonzero(np.abs(a) > 1.0 + ACTION_TOLERANCE)
         if outside.size:
             k = int(outside[0])
-            raise ValueError(f"action outside the action space [-1, 1]^5: component {k} = {a[k]:.6g}")
+            raise ValueError(f"action outside the action space [-1, 1]^{n}: component {k} = {a[k]:.6g}")
         return self._centre + self._half * np.clip(a, -1.0, 1.0)
 
     def action_for_targets(self, q: np.ndarray) -> np.ndarray:
-        """The normalised (5,) float64 action whose joint targets are ``q`` (rad, inside the box)."""
+        """The normalised (n_joints,) float64 action whose joint targets are ``q`` (rad, inside the box)."""
         return (np.asarray(q, dtype=float) - self._centre) / self._half
 
     # --- observations --------------------------------------------------------------------------

@@ -108,7 +108,7 @@ def redraw_command_times(duration_s: float, rng: np.random.Generator | int, *, m
 def record_babbling(duration_s: float = 60.0, fps: float = 30.0, seed: int = 0, *, tracking: str = "image",
                     mcap_path: str | os.PathLike | None = None, progress: bool = False,
                     min_gap_s: float = MIN_GAP_S, max_gap_s: float = MAX_GAP_S,
-                    babbling: str = "all", frame_hook=None) -> BabblingRun:
+                    babbling: str = "all", frame_hook=None, robot=None) -> BabblingRun:
     """Record ``duration_s`` seconds of motor babbling by stepping ``thomas/MotorBabbling-v0``.
 
     The robot babbles as an agent of the env: at frame time ``t`` it issues the commands of
@@ -143,6 +143,10 @@ def record_babbling(duration_s: float = 60.0, fps: float = 30.0, seed: int = 0, 
     frame_hook : callable, optional
         With image tracking, called every frame as ``frame_hook(t_s, image, rendered, env)``
         (``env`` unwrapped), e.g. a :class:`thomas.experiments.babbling_video.VideoTruthRecorder`.
+    robot : RobotModel, optional
+        Babble with another body (:func:`thomas.sim.robot_model.load_robot_model`) in place of the
+        robot's arm: its hinge joints, its babbling box, markers placed on its links (truth
+        ``"self"``, named after its bodies).
 
     Returns
     -------
@@ -158,18 +162,22 @@ def record_babbling(duration_s: float = 60.0, fps: float = 30.0, seed: int = 0, 
     from thomas.vision.tracking import ColourMarkerTracker
 
     n_frames = int(np.floor(duration_s * fps)) + 1
+    extra = {} if robot is None else {"robot": robot}
     env = gym.make("thomas/MotorBabbling-v0", fps=fps, obs_type=TRACKING_OBS_TYPES[tracking],
-                   max_episode_steps=max(1, n_frames - 1))
+                   max_episode_steps=max(1, n_frames - 1), **extra)
     world_env = env.unwrapped
+    if robot is None:
+        low, high, joints = ROBOT_BABBLE_LOW, ROBOT_BABBLE_HIGH, JOINTS
+    else:
+        low, high, joints = world_env.world.robot.low, world_env.world.robot.high, robot.joints
     markers = world_env.world.markers
     names = [m.name for m in markers]
     tracker = ColourMarkerTracker([(m.name, m.rgb) for m in markers]) if tracking == "image" else None
     schedule_seq, target_seq, env_seq = np.random.SeedSequence(seed).spawn(3)
-    robot_start = 0.5 * (ROBOT_BABBLE_LOW + ROBOT_BABBLE_HIGH)
-    robot = Babbler(draw_command_times(duration_s, np.random.default_rng(schedule_seq), min_gap_s=min_gap_s,
-                                       max_gap_s=max_gap_s),
-                    ROBOT_BABBLE_LOW, ROBOT_BABBLE_HIGH, np.random.default_rng(target_seq), robot_start,
-                    babbling=babbling)
+    robot_start = 0.5 * (low + high)
+    babbler = Babbler(draw_command_times(duration_s, np.random.default_rng(schedule_seq), min_gap_s=min_gap_s,
+                                         max_gap_s=max_gap_s),
+                      low, high, np.random.default_rng(target_seq), robot_start, babbling=babbling, joints=joints)
     action = world_env.action_for_targets(robot_start)
 
     command_rows: list[tuple[float, str, float]] = []
@@ -193,9 +201,9 @@ def record_babbling(duration_s: float = 60.0, fps: float = 30.0, seed: int = 0, 
             t_frame = frame / fps
             if frame > 0:
                 t_sent = (frame - 1) / fps
-                sent = robot.update(t_sent)
+                sent = babbler.update(t_sent)
                 if sent:
-                    action = world_env.action_for_targets(robot.move.goal)
+                    action = world_env.action_for_targets(babbler.move.goal)
                 obs, _, _, _, info = env.step(action)
                 if info["command"] is not None:
                     issued = [(t_sent, joint, float(target)) for _, joint, target in sent]
@@ -218,7 +226,7 @@ def record_babbling(duration_s: float = 60.0, fps: float = 30.0, seed: int = 0, 
                 if recorder is not None:
                     recorder.track(t_frame, name, x, y)
             if recorder is not None:
-                recorder.joint_state(t_frame, JOINTS, info["joint_positions"])
+                recorder.joint_state(t_frame, joints, info["joint_positions"])
             if bar is not None:
                 bar.advance(task)
     except BaseException:

@@ -35,15 +35,18 @@ VIDEO_CRF = 20
 NOBODY, OURS, OTHERS = 0, 1, 2
 
 
-def geom_owner(model) -> np.ndarray:
+def geom_owner(model, first_joint: str = JOINTS[0]) -> np.ndarray:
     """Which arm each geom belongs to: :data:`OURS`, :data:`OTHERS` or :data:`NOBODY`.
 
     A geom belongs to an arm when its body is the body of the arm's first joint
-    (``JOINTS[0]``, or its ``other_`` copy) or below it in the kinematic tree.
+    (``first_joint`` for ours, ``other_`` + ``JOINTS[0]`` for the other arm) or below it in the
+    kinematic tree.
 
     Parameters
     ----------
     model : mujoco.MjModel
+    first_joint : str
+        Our arm's first joint (another body's: :attr:`thomas.sim.world.World.robot_joints`).
 
     Returns
     -------
@@ -52,8 +55,8 @@ def geom_owner(model) -> np.ndarray:
     import mujoco
 
     roots = {}
-    for code, prefix in ((OURS, ""), (OTHERS, OTHER_PREFIX)):
-        joint = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_JOINT, prefix + JOINTS[0])
+    for code, name in ((OURS, first_joint), (OTHERS, OTHER_PREFIX + JOINTS[0])):
+        joint = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_JOINT, name)
         if joint >= 0:
             roots[int(model.jnt_bodyid[joint])] = code
     body_owner = np.full(model.nbody, NOBODY, dtype=np.int8)
@@ -115,7 +118,7 @@ class VideoTruthRecorder:
             macro_block_size=1, output_params=["-crf", str(VIDEO_CRF), "-preset", "veryfast"],
             ffmpeg_log_level="error")
         self._writer.send(None)
-        self._owner = geom_owner(babbling.world.model)
+        self._owner = geom_owner(babbling.world.model, babbling.world.robot_joints[0])
         self._self_count = np.zeros((height, width), dtype=np.int64)
         self._other_count = np.zeros((height, width), dtype=np.int64)
 

@@ -85,11 +85,11 @@ class Babbler:
     ----------
     command_times : ndarray
         When to issue commands (s), increasing.
-    low, high : ndarray, shape (5,)
+    low, high : ndarray, shape (n_joints,)
         Babbling box (rad).
     rng : numpy.random.Generator
         Draws the targets.
-    start : ndarray, shape (5,)
+    start : ndarray, shape (n_joints,)
         Configuration at t = 0 (rad).
     babbling : {"all", "subset", "single"}
         Which joints a command sets (:data:`BABBLING_DESIGNS`); the others keep their goal.
@@ -98,11 +98,13 @@ class Babbler:
         ``"subset"``: each command sets each joint with this probability, independently of the
         others and of the targets (at least one joint: a command that drew none sets one picked
         uniformly).
+    joints : tuple of str
+        Names of the joints in the issued rows (default: the robot's arm, :data:`~thomas.sim.world.JOINTS`).
     """
 
     def __init__(self, command_times: np.ndarray, low: np.ndarray, high: np.ndarray,
                  rng: np.random.Generator, start: np.ndarray, *, babbling: str = "all",
-                 joint_probability: float = SUBSET_JOINT_PROBABILITY) -> None:
+                 joint_probability: float = SUBSET_JOINT_PROBABILITY, joints: tuple[str, ...] = JOINTS) -> None:
         if babbling not in BABBLING_DESIGNS:
             raise ValueError(f"unknown babbling {babbling!r}; choose one of {', '.join(BABBLING_DESIGNS)}")
         if not 0.0 < joint_probability <= 1.0:
@@ -111,6 +113,9 @@ class Babbler:
         self.low, self.high = np.asarray(low, float), np.asarray(high, float)
         self.babbling = babbling
         self.joint_probability = float(joint_probability)
+        self.joints = tuple(joints)
+        if len(self.joints) != len(self.low):
+            raise ValueError(f"{len(self.joints)} joint names for a {len(self.low)}-joint babbling box")
         self.rng = rng
         self.move = MinJerkMove(start, start, 0.0)
         self.next_index = 0
@@ -121,19 +126,20 @@ class Babbler:
         while self.next_index < len(self.command_times) and self.command_times[self.next_index] <= t_s:
             t_command = float(self.command_times[self.next_index])
             drawn = self.rng.uniform(self.low, self.high)
+            n = len(self.joints)
             if self.babbling == "single":
-                chosen = np.zeros(len(JOINTS), dtype=bool)
-                chosen[self.rng.integers(len(JOINTS))] = True
+                chosen = np.zeros(n, dtype=bool)
+                chosen[self.rng.integers(n)] = True
             elif self.babbling == "subset":
-                chosen = self.rng.random(len(JOINTS)) < self.joint_probability
+                chosen = self.rng.random(n) < self.joint_probability
                 if not chosen.any():
-                    chosen[self.rng.integers(len(JOINTS))] = True
+                    chosen[self.rng.integers(n)] = True
             else:
-                chosen = np.ones(len(JOINTS), dtype=bool)
+                chosen = np.ones(n, dtype=bool)
             goal = np.where(chosen, drawn, self.move.goal)
             self.move = MinJerkMove(self.move(t_command), goal, t_command)
             issued.extend((t_command, joint, float(target))
-                          for joint, target, set_ in zip(JOINTS, goal, chosen) if set_)
+                          for joint, target, set_ in zip(self.joints, goal, chosen) if set_)
             self.next_index += 1
         return issued
 

@@ -74,13 +74,17 @@ class Marker:
         return float(colorsys.rgb_to_hsv(*self.rgb)[0] * 360.0)
 
 
-def marker_set(*, second_arm: bool, static: bool) -> tuple[Marker, ...]:
+def marker_set(*, second_arm: bool, static: bool,
+               robot_markers: tuple[str, ...] = ROBOT_MARKERS) -> tuple[Marker, ...]:
     """The markers of a world, each with its own evenly spaced hue.
 
     Parameters
     ----------
     second_arm, static : bool
         Whether the world contains the second arm / the static distractors.
+    robot_markers : tuple of str
+        Names of the robot's markers (geoms ``marker_<name>``): those of its own arm, or those
+        placed on another body (:mod:`thomas.sim.robot_model`).
 
     Returns
     -------
@@ -88,7 +92,7 @@ def marker_set(*, second_arm: bool, static: bool) -> tuple[Marker, ...]:
         Robot markers first, then the second arm's, then the static ones.  The robot's hues
         do not depend on the flags (a tracker built for one world finds the robot in all).
     """
-    entries = [(name, "self", f"marker_{name}") for name in ROBOT_MARKERS]
+    entries = [(name, "self", f"marker_{name}") for name in robot_markers]
     entries += [(OTHER_PREFIX + n, "other", f"{OTHER_PREFIX}marker_{n}") for n in OTHER_ARM_MARKERS]
     entries += [(name, "static", f"marker_{name}") for name in STATIC_MARKERS]
     n_hues = len(entries)

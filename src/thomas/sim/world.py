@@ -27,6 +27,7 @@ from thomas.sim.markers import (
 )
 from thomas.sim.lighting import apply_light
 from thomas.sim.panel import LOOKALIKE_PREFIX, PanelSpec, panel_elements, panel_textures
+from thomas.sim.robot_model import MARKER_RADIUS_M, RobotModel
 
 #: The arm's joints, base to tip (also the actuator names).
 JOINTS = ("waist", "shoulder", "elbow", "wrist_pitch", "wrist_roll")
@@ -61,7 +62,8 @@ def _rgba(rgb) -> str:
 
 
 def build_world_xml(
-    *, panel: PanelSpec | None = None, second_arm: bool = False, static_markers: bool = False
+    *, panel: PanelSpec | None = None, second_arm: bool = False, static_markers: bool = False,
+    own_arm: bool = True,
 ) -> str:
     """Compose the MJCF of a world.
 
@@ -73,6 +75,8 @@ def build_world_xml(
         Add the second, independently babbling arm (names prefixed ``other_``).
     static_markers : bool
         Add the static distractor markers.
+    own_arm : bool
+        Add the robot's own arm (False: the robot is another body, see :mod:`thomas.sim.robot_model`).
 
     Returns
     -------
@@ -91,9 +95,10 @@ def build_world_xml(
     contact = ET.SubElement(room, "contact")
 
     robot_base = arm.find("worldbody/body")
-    worldbody.append(copy.deepcopy(robot_base))
-    for act in arm.find("actuator"):
-        actuator.append(copy.deepcopy(act))
+    if own_arm:
+        worldbody.append(copy.deepcopy(robot_base))
+        for act in arm.find("actuator"):
+            actuator.append(copy.deepcopy(act))
     if second_arm:
         mount = ET.SubElement(
             worldbody, "body", name=OTHER_PREFIX + "mount",
@@ -141,23 +146,62 @@ class World:
         Doorbell panel to mount (see :func:`build_world_xml`).
     second_arm, static_markers : bool
         Include the second arm / the static distractor markers.
+    robot : RobotModel, optional
+        Another body in place of the robot's own arm (:func:`thomas.sim.robot_model.load_robot_model`),
+        with colour markers placed on its links as seen from ``marker_camera``.
+    marker_camera : str
+        With ``robot``: the camera its markers are placed for.
     """
 
     def __init__(
-        self, *, panel: PanelSpec | None = None, second_arm: bool = False, static_markers: bool = False
+        self, *, panel: PanelSpec | None = None, second_arm: bool = False, static_markers: bool = False,
+        robot: "RobotModel | None" = None, marker_camera: str = "eye_wide",
     ) -> None:
         import mujoco
 
         self._mujoco = mujoco
         self.panel = panel
-        self.xml = build_world_xml(panel=panel, second_arm=second_arm, static_markers=static_markers)
-        self.model = mujoco.MjModel.from_xml_string(self.xml)
+        self.robot = robot
+        self.robot_joints: tuple[str, ...] = JOINTS if robot is None else robot.world_joints
+        self.xml = build_world_xml(panel=panel, second_arm=second_arm, static_markers=static_markers,
+                                   own_arm=robot is None)
+        if robot is None:
+            self.model = mujoco.MjModel.from_xml_string(self.xml)
+            robot_markers = None
+        else:
+            self.model, robot_markers = self._compile_with(robot, marker_camera, second_arm, static_markers)
         if panel is not None:
             self._draw_textures(panel_textures(panel))
         self.data = mujoco.MjData(self.model)
-        self.markers: tuple[Marker, ...] = marker_set(second_arm=second_arm, static=static_markers)
+        if robot_markers is None:
+            self.markers: tuple[Marker, ...] = marker_set(second_arm=second_arm, static=static_markers)
+        else:
+            self.markers = marker_set(second_arm=second_arm, static=static_markers, robot_markers=robot_markers)
         self.has_second_arm = second_arm
         mujoco.mj_forward(self.model, self.data)
+
+    def _compile_with(self, robot, camera: str, second_arm: bool, static_markers: bool):
+        """Compile the world with ``robot`` attached and colour markers on its links."""
+        mujoco = self._mujoco
+        spec = mujoco.MjSpec.from_string(self.xml)
+        robot.attach(spec)
+        model = spec.compile()
+        data = mujoco.MjData(model)
+        robot = self.robot = robot.framed(model, data, camera)
+        joints = [mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_JOINT, j) for j in robot.world_joints]
+        data.qpos[model.jnt_qposadr[joints]] = 0.5 * (robot.low + robot.high)
+        mujoco.mj_forward(model, data)
+        placements = robot.marker_placements(model, data, camera)
+        names = tuple(name for name, _, _ in placements)
+        colours = {m.geom: m.rgb for m in marker_set(second_arm=second_arm, static=static_markers,
+                                                        robot_markers=names)}
+        for name, body_id, pos in placements:
+            body = spec.body(mujoco.mj_id2name(model, mujoco.mjtObj.mjOBJ_BODY, body_id))
+            body.add_geom(name=f"marker_{name}", type=mujoco.mjtGeom.mjGEOM_SPHERE,
+                          size=[MARKER_RADIUS_M, 0, 0], pos=pos, contype=0, conaffinity=0, group=1,
+                          mass=0.0, material="marker", rgba=[*colours[f"marker_{name}"], 1.0])
+        self.xml = spec.to_xml()
+        return spec.compile(), names
 
     def _draw_textures(self, textures: dict[str, np.ndarray]) -> None:
         """Write texture pixels into the compiled model (before any renderer uploads them)."""
@@ -177,29 +221,29 @@ class World:
             raise KeyError(f"no {kind.name} named {name!r} in this world")
         return index
 
-    def _joint_addresses(self, prefix: str) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    def _joint_addresses(self, names: tuple[str, ...]) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         obj = self._mujoco.mjtObj
-        joints = [self._id(obj.mjOBJ_JOINT, prefix + j) for j in JOINTS]
+        joints = [self._id(obj.mjOBJ_JOINT, j) for j in names]
         qpos = np.array([self.model.jnt_qposadr[j] for j in joints])
         qvel = np.array([self.model.jnt_dofadr[j] for j in joints])
-        actuators = np.array([self._id(obj.mjOBJ_ACTUATOR, prefix + j) for j in JOINTS])
+        actuators = np.array([self._id(obj.mjOBJ_ACTUATOR, j) for j in names])
         return qpos, qvel, actuators
 
     @cached_property
     def robot_addresses(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """(qpos addresses, dof addresses, actuator ids) of the robot's joints, JOINTS order."""
-        return self._joint_addresses("")
+        """(qpos addresses, dof addresses, actuator ids) of the robot's joints, robot_joints order."""
+        return self._joint_addresses(self.robot_joints)
 
     @cached_property
     def other_addresses(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """The same for the second arm (KeyError if the world has none)."""
-        return self._joint_addresses(OTHER_PREFIX)
+        return self._joint_addresses(tuple(OTHER_PREFIX + j for j in JOINTS))
 
     @cached_property
     def joint_ranges(self) -> np.ndarray:
-        """(5, 2) lower/upper limits of the robot's joints (rad)."""
+        """(n_joints, 2) lower/upper limits of the robot's joints (rad)."""
         obj = self._mujoco.mjtObj
-        return np.array([self.model.jnt_range[self._id(obj.mjOBJ_JOINT, j)] for j in JOINTS])
+        return np.array([self.model.jnt_range[self._id(obj.mjOBJ_JOINT, j)] for j in self.robot_joints])
 
     @cached_property
     def marker_geom_ids(self) -> np.ndarray:
@@ -276,15 +320,15 @@ class World:
         return float(self.data.time)
 
     def robot_qpos(self) -> np.ndarray:
-        """(5,) robot joint angles (rad)."""
+        """(n_joints,) robot joint angles (rad)."""
         return self.data.qpos[self.robot_addresses[0]].copy()
 
     def robot_qvel(self) -> np.ndarray:
-        """(5,) robot joint velocities (rad/s)."""
+        """(n_joints,) robot joint velocities (rad/s)."""
         return self.data.qvel[self.robot_addresses[1]].copy()
 
     def set_robot_targets(self, q: np.ndarray) -> None:
-        """Send (5,) joint targets (rad) to the robot's position servos."""
+        """Send (n_joints,) joint targets (rad) to the robot's position servos."""
         self.data.ctrl[self.robot_addresses[2]] = q
 
     def set_other_targets(self, q: np.ndarray) -> None:
