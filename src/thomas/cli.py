@@ -502,6 +502,8 @@ def babble(
     as_json: bool = typer.Option(False, "--json", help="Print JSON instead of a table."),
     record_video: bool = typer.Option(False, "--record-video", help="Also write video.mp4 and truth.npz "
                                       "(per-pixel share of frames showing our arm / the other arm)."),
+    robot: str = typer.Option(None, "--robot", help="Babble with this MJCF arm (hinge joints) in place of "
+                              "the robot's own (docs/world.md, Another body)."),
 ) -> None:
     """Babble in the MuJoCo world, record it (MCAP + CSV), and report self-detection on it."""
     from pathlib import Path
@@ -526,6 +528,11 @@ def babble(
         if tracking != "image":
             raise InputError("--record-video films the rendered frames: needs --tracking image", option="--record-video")
         require_extra("video", "thomas babble --record-video")
+    robot_model = None
+    if robot is not None:
+        from thomas.sim.robot_model import load_robot_model
+
+        robot_model = load_robot_model(robot)
     with _output_folder(out) as folder, contextlib.ExitStack() as stack:
         hook = None
         if record_video:
@@ -533,7 +540,8 @@ def babble(
 
             hook = stack.enter_context(VideoTruthRecorder(folder, fps))
         run = record_babbling(duration, fps, seed, tracking=tracking, babbling=babbling,
-                              mcap_path=folder / "babbling.mcap", progress=not as_json, frame_hook=hook)
+                              mcap_path=folder / "babbling.mcap", progress=not as_json, frame_hook=hook,
+                              robot=robot_model)
         commands_path, tracks_path = run.write_csv(folder)
     test_instance = test
     if test == "schedule-redraw":

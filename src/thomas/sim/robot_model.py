@@ -7,9 +7,11 @@ stands (base at the world origin), every name prefixed :data:`ROBOT_PREFIX`.  On
 
 * the arm is the top-level body of the model's worldbody that carries its hinge joints (floors,
   lights and other bodies of the file are left out);
-* its own actuators are replaced by one position servo per hinge joint (gains
-  :data:`SERVO_KP`, :data:`SERVO_KV`), and gravity is compensated on every body, as on the robot's
-  own arm, so the babbling controller (:mod:`thomas.sim.babbling`) drives any arm the same way;
+* its own actuators are replaced by one position servo per hinge joint, critically damped with
+  natural frequency :data:`SERVO_NATURAL_FREQUENCY_RAD_S` for the joint's inertia at the centre
+  of the babbling box (:meth:`RobotModel.tune_servos`), and gravity is compensated on every body,
+  as on the robot's own arm, so the babbling controller (:mod:`thomas.sim.babbling`) drives any
+  arm the same way: it reaches each target and is still before the next command;
 * its geoms collide with the world but not with each other;
 * its babbling box has, per joint, half-width the smaller of :data:`BABBLE_HALF_WIDTH_RAD` and a
   quarter of the joint's range, and is centred on the model's first keyframe (``<key>``) where it
@@ -35,8 +37,8 @@ from thomas.sim.camera import IMAGE_HEIGHT, IMAGE_WIDTH
 
 #: Prefix of every name of a loaded arm inside the world.
 ROBOT_PREFIX = "robot_"
-#: Position servo added on each hinge joint: stiffness (N m / rad) and damping (N m s / rad).
-SERVO_KP, SERVO_KV = 300.0, 8.0
+#: Natural frequency (rad/s) of the position servo added on each hinge joint (damping ratio 1).
+SERVO_NATURAL_FREQUENCY_RAD_S = 20.0
 #: Largest half-width of a joint's babbling box (rad).
 BABBLE_HALF_WIDTH_RAD = 0.5
 #: Candidate centres tried per joint by :meth:`RobotModel.framed`, as fractions of the span the
@@ -178,7 +180,32 @@ class RobotModel:
         spec.worldbody.add_frame().attach_body(body, ROBOT_PREFIX, "")
         for name in self.world_joints:
             servo = spec.add_actuator(name=name, target=name, trntype=mujoco.mjtTrn.mjTRN_JOINT)
-            servo.set_to_position(kp=SERVO_KP, kv=SERVO_KV)
+            servo.set_to_position(kp=1.0, kv=0.0)  # gains set by tune_servos
+
+    def tune_servos(self, spec, model, data) -> None:
+        """Set each servo's gains in ``spec`` for the joint's inertia in ``data``'s configuration.
+
+        With ``I`` the joint's diagonal entry of the joint-space inertia matrix (armature included),
+        ``kp = I w^2`` and ``kv = 2 I w`` for ``w`` = :data:`SERVO_NATURAL_FREQUENCY_RAD_S`.
+
+        Parameters
+        ----------
+        spec : mujoco.MjSpec
+            The world spec the arm was attached to.
+        model, data : mujoco.MjModel, mujoco.MjData
+            Its compiled model, and data after ``mj_forward`` at the configuration to tune for.
+        """
+        import mujoco
+
+        w = SERVO_NATURAL_FREQUENCY_RAD_S
+        unit, column = np.zeros(model.nv), np.zeros(model.nv)
+        for name in self.world_joints:
+            dof = model.jnt_dofadr[mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_JOINT, name)]
+            unit[:] = 0.0
+            unit[dof] = 1.0
+            mujoco.mj_mulM(model, data, column, unit)
+            inertia = float(column[dof])
+            spec.actuator(name).set_to_position(kp=inertia * w ** 2, kv=2.0 * inertia * w)
 
     def marker_placements(self, model, data, camera: str) -> list[tuple[str, int, np.ndarray]]:
         """Where to put a colour marker on each moving link.

@@ -191,6 +191,7 @@ class World:
         joints = [mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_JOINT, j) for j in robot.world_joints]
         data.qpos[model.jnt_qposadr[joints]] = 0.5 * (robot.low + robot.high)
         mujoco.mj_forward(model, data)
+        robot.tune_servos(spec, model, data)
         placements = robot.marker_placements(model, data, camera)
         names = tuple(name for name, _, _ in placements)
         colours = {m.geom: m.rgb for m in marker_set(second_arm=second_arm, static=static_markers,
