@@ -39,12 +39,12 @@ from thomas.selfdetect.gap_permutation import (  # noqa: E402
 from thomas.selfdetect.ideal_observer import ideal_decisions  # noqa: E402
 
 
-def at_block_end(decided_s: float, n_commands: float, command_times: np.ndarray) -> float:
+def at_block_end(decided_s: float, deciding_command: float, command_times: np.ndarray) -> float:
     """The ideal decision delayed to the first gap-permutation block end at or after its
     command (blocks end at commands 1, 6, 11, ... counted from 0), keeping its wait after it."""
     if not math.isfinite(decided_s):
         return math.inf
-    last = int(n_commands) - 1  # index of the command whose window decided
+    last = int(deciding_command) - 1  # index of the command whose window decided
     end = FIRST_BLOCK_GAPS if last <= FIRST_BLOCK_GAPS else \
         FIRST_BLOCK_GAPS + BLOCK_GAPS * math.ceil((last - FIRST_BLOCK_GAPS) / BLOCK_GAPS)
     if end >= command_times.size:
@@ -71,7 +71,7 @@ def rows_for(seed: int, babbling: str, tests) -> list[dict]:
                 "ideal_s": own["decided_at_s"] if own["declared"] else math.inf,
                 "ideal_commands": own["n_commands_at_decision"] if own["declared"] else math.inf,
                 "ideal_blocks_s": at_block_end(own["decided_at_s"] if own["declared"] else math.inf,
-                                               own["n_commands_at_decision"], command_times),
+                                               own["deciding_command"], command_times),
             })
     false_selves = int((ideal["declared"] & ~ideal["is_self"]).sum())
     rows.append({"babbling": babbling, "seed": seed, "test": "_ideal_false", "feature": "",

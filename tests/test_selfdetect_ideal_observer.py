@@ -61,7 +61,8 @@ def test_it_declares_the_self_features_and_only_them(babbling):
         best = max(math.log(p1 / p0), math.log((1 - p1) / (1 - p0)), math.log(q1 / p0),
                    math.log((1 - q1) / (1 - p0)), 0.0)
         best += max(math.log(q1 / p0), math.log((1 - q1) / (1 - p0)), 0.0)
-        assert row["n_commands_at_decision"] >= threshold / best - 1
+        assert row["deciding_command"] >= threshold / best - 1
+        assert row["n_commands_at_decision"] >= row["deciding_command"]
         assert row["decided_at_s"] <= recording.duration_s
 
 

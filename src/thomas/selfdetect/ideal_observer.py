@@ -229,7 +229,9 @@ def ideal_decisions(recording, *, alpha: float = 0.05, n_features: int | None = 
     -------
     pandas.DataFrame
         One row per feature: ``feature``, ``is_self`` (truth), ``declared``, ``decided_at_s``
-        (NaN if never), ``n_commands_at_decision``, ``p0``; ``p1``, ``q1`` of the recording.
+        (NaN if never), ``deciding_command`` (1-based number of the command whose window
+        crossed), ``n_commands_at_decision`` (distinct commands issued by ``decided_at_s``),
+        ``p0``; ``p1``, ``q1`` of the recording.
     """
     if not 0.0 < alpha < 1.0:
         raise InputError(f"alpha must be in (0, 1), got {alpha}", option="alpha")
@@ -254,10 +256,12 @@ def ideal_decisions(recording, *, alpha: float = 0.05, n_features: int | None = 
         log_lr = (h1 - h0[None, :]).T[order]  # (2C, J)
         crossing = sprt_crossing(log_lr, threshold)
         at = float(ends[order][crossing]) if crossing is not None else math.nan
+        issued = int(np.searchsorted(observations.command_times_s, at, side="right")) if crossing is not None else None
         rows.append({
             "feature": name, "is_self": recording.is_self[name], "declared": crossing is not None,
             "decided_at_s": at,
-            "n_commands_at_decision": int(order[crossing] % n_commands) + 1 if crossing is not None else None,
+            "deciding_command": int(order[crossing] % n_commands) + 1 if crossing is not None else None,
+            "n_commands_at_decision": issued,
             "p0": float(p0), "p1": p1, "q1": q1,
         })
     return pd.DataFrame(rows)
