@@ -230,13 +230,14 @@ def main() -> None:
     parser.add_argument("--first-seed", type=int, default=40_000)
     parser.add_argument("--speed-only", action="store_true")
     parser.add_argument("--stream-speed", type=float, default=0.0,
-                        help="stream this many minutes of a 100-feature, 30 fps recording through update() and stop")
+                        help="stream this many minutes of a 30 fps recording through update() and stop")
+    parser.add_argument("--stream-features", type=int, default=100, help="features of the --stream-speed recording")
     parser.add_argument("--csv", default=None, help="write the per-feature rows of the mixed benchmark here")
     parser.add_argument("--methods", default=",".join(METHODS), help="comma-separated subset of " + ", ".join(METHODS))
     parser.add_argument("--no-speed", action="store_true", help="skip the 10-minute speed recording")
     args = parser.parse_args()
     if args.stream_speed:
-        stream_speed(args.stream_speed)
+        stream_speed(args.stream_speed, n_features=args.stream_features)
         return
     methods = tuple(m for m in args.methods.split(",") if m)
     unknown = sorted(set(methods) - set(METHODS))
