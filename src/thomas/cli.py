@@ -498,7 +498,8 @@ def babble(
         help="Test used for the report. Default schedule-redraw: the robot knows the law it babbles by, "
         "so the test is exact and decides as soon as the evidence allows.",
     ),
-    alpha: float = typer.Option(0.05, "--alpha", help="False discovery rate."),
+    alpha: float = typer.Option(0.05, "--alpha", help="Error level: P(any false self) for schedule-redraw and "
+                                "gap-permutation; the false discovery rate (bh) of the others."),
     as_json: bool = typer.Option(False, "--json", help="Print JSON instead of a table."),
     record_video: bool = typer.Option(False, "--record-video", help="Also write video.mp4 and truth.npz "
                                       "(per-pixel share of frames showing our arm / the other arm)."),
