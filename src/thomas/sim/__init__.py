@@ -6,7 +6,8 @@ generated doorbell panel (``panel``) and wraps it with named accessors (:class:`
 behaviour vectors; ``audio`` is the microphone and buzzer detector; ``babbling`` the
 motor-babbling process (schedules, moves); ``markers`` the colour palette and roles;
 ``realistic_panel``, ``lookalike``, ``texture`` and ``lighting`` the ``realistic`` panel family
-and its parts; ``gallery`` renders a family's panels.  The
+and its parts; ``gallery`` renders a family's panels; ``robot_model`` loads another body (any
+MJCF arm with hinge joints) in place of the robot's arm.  The
 modules import without MuJoCo; building a :class:`World` needs it.  See ``docs/world.md``.
 
 ::
@@ -20,6 +21,7 @@ from thomas.sim.camera import IMAGE_HEIGHT, IMAGE_WIDTH, EyeCamera, RenderContex
 from thomas.sim.markers import Marker, marker_set
 from thomas.sim.panel import ButtonSpec, PanelPose, PanelSpec, available_panel_families, generate_panel
 from thomas.sim.push import BEHAVIOUR_DIM, PushController, PushTrace
+from thomas.sim.robot_model import RobotModel, load_robot_model
 from thomas.sim.world import JOINTS, World, build_world_xml
 
 __all__ = [
@@ -46,4 +48,6 @@ __all__ = [
     "draw_command_times",
     "Marker",
     "marker_set",
+    "RobotModel",
+    "load_robot_model",
 ]
