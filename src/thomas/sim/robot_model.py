@@ -57,9 +57,9 @@ _MAX_RAY_HOPS = 8
 _OPTION = "--robot"
 
 
-def _first_error_line(error: Exception) -> str:
-    lines = [line.strip() for line in str(error).splitlines() if line.strip()]
-    return lines[0] if lines else type(error).__name__
+def _one_line(error: Exception) -> str:
+    lines = [line.strip().rstrip(":") for line in str(error).splitlines() if line.strip()]
+    return "; ".join(lines) if lines else type(error).__name__
 
 
 @dataclass(frozen=True)
@@ -287,7 +287,7 @@ def load_robot_model(path: str | os.PathLike) -> RobotModel:
     try:
         model = mujoco.MjModel.from_xml_path(str(path))
     except Exception as error:  # noqa: BLE001 - every compile failure is the file's fault
-        raise InputError(f"{path} is not an MJCF model MuJoCo can load: {_first_error_line(error)}",
+        raise InputError(f"{path} is not an MJCF model MuJoCo can load: {_one_line(error)}",
                          option=_OPTION) from None
     obj = mujoco.mjtObj
     hinges = np.flatnonzero(model.jnt_type == mujoco.mjtJoint.mjJNT_HINGE)
@@ -321,5 +321,13 @@ def load_robot_model(path: str | os.PathLike) -> RobotModel:
     body = mujoco.mj_id2name(model, obj.mjOBJ_BODY, roots[0])
     if not body:
         raise InputError(f"{path}: the arm's top-level body needs a name", option=_OPTION)
-    return RobotModel(path.resolve(), body, names, centre - half, centre + half, range_low, range_high,
-                      from_keyframe=model.nkey > 0)
+    robot = RobotModel(path.resolve(), body, names, centre - half, centre + half, range_low, range_high,
+                       from_keyframe=model.nkey > 0)
+    try:  # attached alone (servos, prefixes) it must still compile
+        bare = mujoco.MjSpec()
+        robot.attach(bare)
+        bare.compile()
+    except Exception as error:  # noqa: BLE001 - the file's arm does not survive being attached
+        raise InputError(f"{path}: its arm {body!r} does not compile once attached: {_one_line(error)}",
+                         option=_OPTION) from None
+    return robot
