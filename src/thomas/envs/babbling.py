@@ -6,7 +6,7 @@ filmed by the ``eye_wide`` camera.  This env is the one stepping loop of babblin
 :func:`thomas.experiments.babbling.record_babbling` records by stepping it.
 
 Action: normalised joint targets in ``[-1, 1]^5`` (waist, shoulder, elbow, wrist pitch,
-wrist roll), mapped affinely onto the babbling box of :mod:`thomas.sim.babbling`
+wrist roll; with ``robot=``, another body's hinge joints, :mod:`thomas.sim.robot_model`), mapped affinely onto the babbling box of :mod:`thomas.sim.babbling`
 (:meth:`MotorBabblingEnv.joint_targets`; :meth:`MotorBabblingEnv.action_for_targets` is the
 inverse).  An action that differs from the current goal is a *motor command*, issued at the
 start of the step: the controller moves there along a minimum-jerk trajectory
@@ -27,7 +27,7 @@ Observation, by ``obs_type``:
     in front of the camera, inside the image and in the line of sight
     (:meth:`thomas.sim.camera.EyeCamera.markers_in_sight`); invisible rows are (0, 0).
 
-``info``: ``t`` (s, after the step), ``command`` (the (5,) target in rad if this step issued
+``info``: ``t`` (s, after the step), ``command`` (the (n_joints,) target in rad if this step issued
 one, else None), ``rendered`` (whether the rgb observation was rendered anew this step),
 ``joint_positions`` (rad), ``markers_px`` (dict feature -> projected (x, y) pixels of the
 marker centres in front of the camera, ground truth, no jitter) and ``truth`` (feature ->

@@ -155,7 +155,7 @@ class World:
 
     def __init__(
         self, *, panel: PanelSpec | None = None, second_arm: bool = False, static_markers: bool = False,
-        robot: "RobotModel | None" = None, marker_camera: str = "eye_wide",
+        robot: RobotModel | None = None, marker_camera: str = "eye_wide",
     ) -> None:
         import mujoco
 
