@@ -4,7 +4,7 @@ PYTHON    ?= python3
 VENV      := .venv
 BIN       := $(VENV)/bin
 CORE_VENV := .venv-core
-EXTRA_MODULES := mujoco gymnasium mcap rosbags ray
+EXTRA_MODULES := mujoco gymnasium mcap rosbags ray imageio
 export MUJOCO_GL ?= egl
 
 .PHONY: demo test test-core
