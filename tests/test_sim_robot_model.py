@@ -224,3 +224,35 @@ def test_missing_robot_file(tmp_path):
     line = error_line(result)
     assert "--robot" in line and "absent.xml" in line
     assert not out.exists()
+
+
+@pytest.mark.slow
+def test_record_video_truth_counts_the_loaded_arm(arm_path, tmp_path):
+    """truth.npz's self_share counts the loaded arm: every pixel whose segmentation (rendered
+    here, independently of the recorder) shows one of its geoms at rest is counted."""
+    pytest.importorskip("imageio_ffmpeg")
+    from thomas.envs.babbling import BABBLING_CAMERA
+    from thomas.sim.camera import EyeCamera
+
+    out = tmp_path / "run"
+    result = runner.invoke(app, ["babble", "--robot", str(arm_path), "--duration", "3", "--out", str(out),
+                                 "--record-video", "--json", "--test", "circular-shift"])
+    assert result.exit_code == 0, result.output
+    truth = np.load(out / "truth.npz")
+    world = World(robot=load_robot_model(arm_path), second_arm=True, static_markers=True)
+    world.place_robot(0.5 * (world.robot.low + world.robot.high))
+    camera = EyeCamera(world, BABBLING_CAMERA)
+    ids = camera.segmentation()
+    bodies = np.array([mujoco.mj_id2name(world.model, mujoco.mjtObj.mjOBJ_BODY, b) for b in world.model.geom_bodyid])
+    ours = np.isin(bodies, [ROBOT_PREFIX + b for b in ("turn", "upper", "fore", "hand")])
+    first = np.where(ids >= 0, ours[np.maximum(ids, 0)], False)
+    assert first.mean() > 0.005
+    # frame 0 (the arm at rest at the box centre) is one of the counted frames
+    n = int(truth["n_frames"])
+    assert n == 91
+    assert (truth["self_share"][first] >= 1 / n - 1e-12).all()
+    # until the first command (frame k1 onwards moves) the arm is still: pixels it did not cover at
+    # rest it covers in at most n - k1 frames
+    k1 = int(round(pd.read_csv(out / "commands.csv")["t"].min() * 30))
+    assert truth["self_share"][~first].max() <= (n - k1) / n + 1e-12
+    camera.close()
