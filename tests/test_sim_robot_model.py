@@ -256,3 +256,29 @@ def test_record_video_truth_counts_the_loaded_arm(arm_path, tmp_path):
     k1 = int(round(pd.read_csv(out / "commands.csv")["t"].min() * 30))
     assert truth["self_share"][~first].max() <= (n - k1) / n + 1e-12
     camera.close()
+
+
+def test_env_action_has_one_component_per_hinge(arm_path):
+    from thomas.envs.babbling import MotorBabblingEnv
+
+    env = MotorBabblingEnv(obs_type="markers", robot=load_robot_model(arm_path))
+    try:
+        assert env.action_space.shape == (4,)
+        robot = env.world.robot
+        q = robot.low + 0.25 * (robot.high - robot.low)
+        np.testing.assert_allclose(env.joint_targets(env.action_for_targets(q)), q)
+        np.testing.assert_allclose(env.action_for_targets(q), -0.5)
+        with pytest.raises(ValueError, match="4 finite numbers"):
+            env.joint_targets(np.zeros(5))
+    finally:
+        env.close()
+
+
+def test_babbler_names_the_joints_it_is_given():
+    from thomas.sim.babbling import Babbler
+
+    rng = np.random.default_rng(0)
+    babbler = Babbler(np.array([1.0]), -np.ones(3), np.ones(3), rng, np.zeros(3), joints=("a", "b", "c"))
+    assert [row[1] for row in babbler.update(1.0)] == ["a", "b", "c"]
+    with pytest.raises(ValueError, match="2 joint names for a 3-joint"):
+        Babbler(np.array([1.0]), -np.ones(3), np.ones(3), rng, np.zeros(3), joints=("a", "b"))
