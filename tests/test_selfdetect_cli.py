@@ -146,6 +146,21 @@ def test_commands_and_tracks_on_different_clocks_exit_2(recording_files, tmp_pat
     result = runner.invoke(app, ["selfdetect", str(tmp_path / "late.csv"), str(folder / "tracks.csv")])
     assert result.exit_code == 2
     assert "never overlap" in result.output
+    error_line = [line for line in result.output.splitlines() if line.startswith("error:")]
+    assert len(error_line) == 1
+    assert str(tmp_path / "late.csv") in error_line[0] and str(folder / "tracks.csv") in error_line[0]
+
+
+def test_times_in_milliseconds_warn_once_and_seconds_do_not(recording_files, tmp_path):
+    folder, recording = recording_files
+    recording.commands.assign(t=recording.commands["t"] * 1000.0).to_csv(tmp_path / "c_ms.csv", index=False)
+    recording.tracks.assign(t=recording.tracks["t"] * 1000.0).to_csv(tmp_path / "t_ms.csv", index=False)
+    result = runner.invoke(app, ["selfdetect", str(tmp_path / "c_ms.csv"), str(tmp_path / "t_ms.csv"), "--json"])
+    warnings = [line for line in result.stderr.splitlines() if line.startswith("warning:")]
+    # 20 fps frames are 50 apart in milliseconds, beyond the 2 s delay cap
+    assert len(warnings) == 1 and "median frame interval is 50 s" in warnings[0], result.stderr
+    plain = runner.invoke(app, ["selfdetect", str(folder / "commands.csv"), str(folder / "tracks.csv"), "--json"])
+    assert plain.exit_code == 0 and "warning:" not in plain.stderr
 
 
 def test_bad_law_exit_2(recording_files):

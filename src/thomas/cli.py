@@ -468,10 +468,11 @@ def selfdetect(
     detector = SelfDetector(
         test=test_instance, alpha=alpha, correction=correction, binning=binning, seed=seed
     )
+    _warn_on_time_unit(track_table["t"].to_numpy(dtype=float), binning, path=tracks or commands)
     try:
         detector.fit(command_table, track_table)
-    except InputError:
-        raise
+    except InputError as error:  # a check of the whole recording names both of its files
+        raise error.located(path=commands if tracks is None else f"{commands} + {tracks}") from None
     except ValueError as error:  # e.g. two detections of one feature in one frame
         raise InputError(str(error), path=tracks or commands) from None
     _selfdetect_report(detector, as_json=as_json, source={"commands": str(commands), "tracks": tracks})
@@ -480,6 +481,25 @@ def selfdetect(
 
         written = plot_evidence(detector, plot)
         err_console.print(f"evidence plot written to {written}", markup=False, highlight=False)
+
+
+def _warn_on_time_unit(frame_times_s, binning, *, path) -> None:
+    """One stderr line when the frame interval exceeds the delay cap: times in ms or ns?
+
+    D (the delay since the last command) is binned up to ``binning.cap_s`` seconds; frames further
+    apart than that put every frame in the last bin, so I(M;D) cannot be read.
+    """
+    import numpy as np
+
+    times = np.unique(np.asarray(frame_times_s, dtype=float))
+    if times.size < 2:
+        return
+    interval_s = float(np.median(np.diff(times)))
+    if interval_s > binning.cap_s:
+        err_console.print(
+            f"warning: {path}: the median frame interval is {interval_s:g} s, longer than the delay cap "
+            f"({binning.cap_s:g} s): are the times in seconds (not milliseconds or nanoseconds)?",
+            markup=False, highlight=False, soft_wrap=True)
 
 
 @app.command("babble")
