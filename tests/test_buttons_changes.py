@@ -210,6 +210,7 @@ def test_lights_and_moves_change_what_the_camera_sees_and_nothing_else():
 
 
 def test_cli_rejects_bad_changes_and_robots_before_any_work(tmp_path):
+    pytest.importorskip("mujoco")  # without the sim extra, `thomas buttons` stops earlier (exit 3)
     from typer.testing import CliRunner
 
     from thomas.cli import app
