@@ -362,13 +362,7 @@ class GapPermutationBetting(RedrawBetting):
         n_commands = int(np.searchsorted(commands, decision_time, side="right"))
         for k, name in enumerate(features):
             state = self._states[name]
-            state.log_wealth = state.log_wealth + log_e[:, k]
-            mixture = self._mixture(state.log_wealth)
-            state.max_log_wealth = max(state.max_log_wealth, mixture)
-            wealth_now[name] = mixture
-            if state.decided_at_s is None and mixture >= decide_log:
-                state.decided_at_s = decision_time
-                state.n_commands_at_decision = n_commands
+            wealth_now[name] = self._bet(state, log_e[:, k], decision_time, n_commands, decide_log)
             state.counts[..., 0] += frames_per_lag[k]
             state.counts[..., 1] += moved_per_lag[k]
             state.n_frames += int(scored_frames[k])

@@ -284,6 +284,20 @@ class RedrawBetting:
     def _mixture(self, log_wealth: np.ndarray) -> float:
         return float(_logsumexp(log_wealth, axis=0) - math.log(len(self.bets)))
 
+    def _bet(self, state: _FeatureState, log_e: np.ndarray, decision_time: float, n_commands: int,
+             decide_log: float) -> float:
+        """Multiply a feature's wealth by one block's e-values; record its first crossing.
+
+        Returns the mixture log-wealth after the block.
+        """
+        state.log_wealth = state.log_wealth + log_e
+        mixture = self._mixture(state.log_wealth)
+        state.max_log_wealth = max(state.max_log_wealth, mixture)
+        if state.decided_at_s is None and mixture >= decide_log:
+            state.decided_at_s = decision_time
+            state.n_commands_at_decision = n_commands
+        return mixture
+
     def _refresh(self, features, frames_s, positions, due: float) -> None:
         """Thresholds from the frames in ``[point - REFRESH_WINDOW_S, point)``, ``point`` the
         latest refresh time <= due (1, 2, 4, ... s after the first frame, then every
@@ -456,13 +470,7 @@ class RedrawBetting:
             moved_per_lag[:, n_lags] = (m_block * (none[None, :] & use)).sum(axis=1)
             for k, name in enumerate(features):
                 state = self._states[name]
-                state.log_wealth = state.log_wealth + log_e[:, k]
-                mixture = self._mixture(state.log_wealth)
-                state.max_log_wealth = max(state.max_log_wealth, mixture)
-                wealth_now[name] = mixture
-                if state.decided_at_s is None and mixture >= decide_log:
-                    state.decided_at_s = decision_time
-                    state.n_commands_at_decision = n_commands
+                wealth_now[name] = self._bet(state, log_e[:, k], decision_time, n_commands, decide_log)
                 state.counts[:, 0] += frames_per_lag[k]
                 state.counts[:, 1] += moved_per_lag[k]
                 state.n_frames += int(use[k].sum())
