@@ -249,32 +249,9 @@ def read_commands_tracks(path: str | os.PathLike, commands_topic: str = COMMANDS
     MissingExtraError
         If the ``io`` extra (``mcap``) is not installed.
     """
-    try:
-        from mcap.reader import make_reader
-    except ImportError:
-        raise MissingExtraError("io", "reading MCAP files", "mcap") from None
-
     path = Path(path)
-    if path.is_dir():
-        raise InputError("is a directory, expected an .mcap file", path=path)
-    columns = {commands_topic: ("t", "joint", "target"), tracks_topic: ("t", "feature", "x", "y")}
-    rows: dict[str, list] = {commands_topic: [], tracks_topic: []}
-    with open(path, "rb") as stream:
-        try:
-            reader = make_reader(stream)
-            for _schema, channel, message in reader.iter_messages(topics=list(columns)):
-                topic = channel.topic
-                number = len(rows[topic]) + 1
-                rows[topic].append(_fields(message.data, columns[topic], path=path, topic=topic,
-                                           number=number))
-        except InputError:
-            raise
-        except Exception as error:  # noqa: BLE001 - mcap raises many types on damaged files
-            raise InputError(f"not a readable MCAP file: truncated or corrupt ({type(error).__name__}: "
-                             f"{error})", path=path) from None
-    for topic in columns:
-        if not rows[topic]:
-            raise InputError(f"no messages on topic {topic!r}", path=path)
+    columns = {commands_topic: _COMMAND_FIELDS, tracks_topic: ("t", "feature", "x", "y")}
+    rows = _read_topics(path, columns)
     # Object columns: the validators of thomas.io.tables type them and name bad cells (nulls,
     # strings where numbers belong, NaN, negative times) by message number ("row").
     commands = pd.DataFrame(rows[commands_topic], columns=list(columns[commands_topic]), dtype=object)
@@ -293,29 +270,41 @@ def read_commands(path: str | os.PathLike, commands_topic: str = COMMANDS_TOPIC)
     MissingExtraError
         If the ``io`` extra (``mcap``) is not installed.
     """
+    path = Path(path)
+    rows = _read_topics(path, {commands_topic: _COMMAND_FIELDS})[commands_topic]
+    table = pd.DataFrame(rows, columns=list(_COMMAND_FIELDS), dtype=object)
+    return validate_commands(table, path=f"{path} (topic {commands_topic})")
+
+
+_COMMAND_FIELDS = ("t", "joint", "target")
+"""Fields of a JSON message on the commands topic."""
+
+
+def _read_topics(path: Path, columns: dict[str, tuple[str, ...]]) -> dict[str, list[tuple]]:
+    """The named fields of every JSON message on each topic, in order; InputError if a topic is empty."""
     try:
         from mcap.reader import make_reader
     except ImportError:
         raise MissingExtraError("io", "reading MCAP files", "mcap") from None
 
-    path = Path(path)
     if path.is_dir():
         raise InputError("is a directory, expected an .mcap file", path=path)
-    names = ("t", "joint", "target")
-    rows = []
+    rows: dict[str, list] = {topic: [] for topic in columns}
     with open(path, "rb") as stream:
         try:
-            for _schema, _channel, message in make_reader(stream).iter_messages(topics=[commands_topic]):
-                rows.append(_fields(message.data, names, path=path, topic=commands_topic, number=len(rows) + 1))
+            for _schema, channel, message in make_reader(stream).iter_messages(topics=list(columns)):
+                topic = channel.topic
+                rows[topic].append(_fields(message.data, columns[topic], path=path, topic=topic,
+                                           number=len(rows[topic]) + 1))
         except InputError:
             raise
         except Exception as error:  # noqa: BLE001 - mcap raises many types on damaged files
             raise InputError(f"not a readable MCAP file: truncated or corrupt ({type(error).__name__}: "
                              f"{error})", path=path) from None
-    if not rows:
-        raise InputError(f"no messages on topic {commands_topic!r}", path=path)
-    table = pd.DataFrame(rows, columns=list(names), dtype=object)
-    return validate_commands(table, path=f"{path} (topic {commands_topic})")
+    for topic in columns:
+        if not rows[topic]:
+            raise InputError(f"no messages on topic {topic!r}", path=path)
+    return rows
 
 
 def _fields(data: bytes, names: tuple[str, ...], *, path: Path, topic: str, number: int) -> tuple:
