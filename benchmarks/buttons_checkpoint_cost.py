@@ -1,11 +1,11 @@
-"""Benchmark: what a fine checkpoint resolution costs (issue 14, item 1).
+"""Benchmark: what a fine checkpoint resolution costs.
 
 One 200-push run of the default strategy on development seed/panel 106, three ways: the protocol's
 5 checkpoints x 25 evaluation pushes; a checkpoint every 10 pushes x 25 evaluation pushes; a
 checkpoint every 10 pushes without evaluation pushes (the model measures -- novel-panel AUCs,
 H(M|V), forward error, switch -- are still recorded). Prints wall and CPU seconds of each.
 
-Run (heavy, ~1.5 min): ``MUJOCO_GL=egl flock /tmp/thomas-heavy.lock .venv/bin/python
+Run (heavy, ~1.5 min): ``MUJOCO_GL=egl .venv/bin/python
 benchmarks/buttons_checkpoint_cost.py``.
 """
 

@@ -5,7 +5,7 @@ Prints the time per decision of :func:`expected_entropy_change` (compiled rank-o
 outcome) at several |S|, their ratio, the largest absolute difference of the two (bits) and whether
 they choose the same patch. Target: <= 1 ms at |S| = 3072 (the whole 64 x 48 patch grid).
 
-Second part (issue 10): one *landing-aware* decision at K = 200 candidate behaviours and
+Second part: one *landing-aware* decision at K = 200 candidate behaviours and
 |S| = 3072 -- Pr(q | b) for the K behaviours (:func:`landing_distribution`, predictive std 2-12 px
 per axis), the per-patch changes over S, and the expectation under Pr(q | b) -- against the naive
 reference :func:`expected_entropy_landing_naive` (table and H(M|V) rebuilt for every (b, q, o);

@@ -1,9 +1,9 @@
 """Benchmarks of the information core's hot paths, each against a plain baseline in the same run.
 
 Run: ``.venv/bin/python benchmarks/information.py`` (about a minute). Prints a table of best-of-k
-wall-clock times. Targets (issue 2): MI of 10^7 samples (binary × 50 bins) <= 30 ms and >= 100×
+wall-clock times. Targets: MI of 10^7 samples (binary × 50 bins) <= 30 ms and >= 100×
 faster than ``sklearn.metrics.mutual_info_score``; the circular-shift null over all N shifts at
-N = 10^5 < 1 s; the iid null with 1000 draws at N = 10^5 < 50 ms. Issue 15: the same MI on int64
+N = 10^5 < 1 s; the iid null with 1000 draws at N = 10^5 < 50 ms; the same MI on int64
 codes <= 20 ms, >= 100x sklearn, within 2x of the uint8 time. On a shared machine the figures
 are noisy: rerun when it is idle.
 """

@@ -1,4 +1,4 @@
-r"""Local refinement of the candidate behaviours (issue 10, item 3).
+r"""Local refinement of the candidate behaviours.
 
 The K candidates of a push are drawn uniformly from the whole action box, so few of them aim at
 the centre of any one patch: with K = 200 over a box whose width maps to ~200 pixels, the best

@@ -763,7 +763,7 @@ class LWPR(RegressorMixin, BaseEstimator):
         return self
 
     def _check_first_batch_scales(self, X: np.ndarray, Y: np.ndarray) -> None:
-        """Refuse to estimate scales from a first batch that cannot give them (issue 13).
+        """Refuse to estimate scales from a first batch that cannot give them.
 
         The scales are fixed by the first batch; one sample (or a constant column) would fix them
         at 1 in whatever units the data come in, and online learning one sample at a time then
