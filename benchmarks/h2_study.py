@@ -13,13 +13,26 @@ domain"): ``buttons_curve`` runs with a checkpoint every 5 pushes (spec in
 
 Run::
 
-    MUJOCO_GL=egl flock /tmp/thomas-heavy.lock .venv/bin/python benchmarks/h2_study.py --workers 2
+    MUJOCO_GL=egl .venv/bin/python benchmarks/h2_study.py --workers 2
     .venv/bin/python benchmarks/h2_study.py --analyse-only      # recorded runs only (partial ok)
 
 The sweep alone is ``thomas sweep run --spec docs/study/buttons-h2/spec.json --out runs/h2``.
 Results go to ``docs/study/buttons-h2/`` (``report.md`` and tables of the primary analysis,
 ``half_change.csv``, ``precedence.csv``, ``controls.csv``, ``lag_null.csv``, ``cost.csv``,
 ``precedence.png``).
+
+``--over-s`` runs and analyses the second registered study instead ("H2 revisited with the
+measures over S" in ``docs/research-question.md``): realistic panels, run i on training seed and
+panel ``6000 + i``, novel panels 6100-6104, 100 training pushes with a checkpoint every 10 (10
+exploitation pushes each), uncertainty reduction and random on every seed (seeds in order, both
+strategies on a seed before the next). Representation: H(M|V) and I(M;V) over the training panel's S
+(after every push), the prequential surprise (mean over the pushes since the previous checkpoint),
+look-alike AP and AP on the novel panels; behaviour: exploitation success. Half-change times and
+lags as in the first study (:mod:`thomas.analysis.precedence`); runs are saved one file per run
+under ``runs/h2-s/`` (resumable), results in ``docs/study/buttons-h2-s/``::
+
+    MUJOCO_GL=egl .venv/bin/python benchmarks/h2_study.py --over-s --max-minutes 20
+    .venv/bin/python benchmarks/h2_study.py --over-s --analyse-only
 """
 
 from __future__ import annotations
@@ -64,6 +77,101 @@ CHECKPOINT_EVERY = 5
 EVAL_PUSHES = 10
 
 
+STUDY_S = ROOT / "docs" / "study" / "buttons-h2-s"
+S_SEEDS = range(6000, 6100)
+"""Training seed = training panel seed of run i (evaluation seeds, fixed before any run)."""
+S_NOVEL_PANELS = (6100, 6101, 6102, 6103, 6104)
+S_STRATEGIES = ("uncertainty_reduction", "random")
+S_PUSHES = 100
+S_CHECKPOINT_EVERY = 10
+S_EVAL_PUSHES = 10
+S_FAMILY = "realistic"
+S_REPRESENTATION = {"h_m_given_v_reachable_bits": "fall", "i_m_v_reachable_bits": "rise",
+                    "surprise_bits_mean": "fall", "lookalike_ap_mean": "rise", "ap_mean": "rise"}
+S_PAIRS = [(measure, "success_rate") for measure in S_REPRESENTATION]
+"""(representation, behaviour): lag = half-change(behaviour) - half-change(representation)."""
+S_PER_PUSH = ("h_m_given_v_reachable_bits", "i_m_v_reachable_bits", "h_m_given_v_image_bits",
+              "surprise_bits", "buzzer_detected")
+"""Per-push columns of the training rows kept in a run's record."""
+S_PER_CHECKPOINT = ("success_rate", "surprise_bits_mean", "lookalike_ap_mean", "ap_mean",
+                    "precision_at_k_mean", "log_loss_bits_mean", "brier_mean")
+
+
+def run_over_s(runs: Path, max_minutes: float) -> None:
+    """Run the second study's runs in the registered order until done or ``max_minutes`` have
+    passed (a run in progress is finished; saved runs are skipped)."""
+    import functools
+
+    from thomas.buttons import run_buttons
+    from thomas.buttons.config import ButtonsConfig, make_doorbell_env
+    from thomas.buttons.evaluation import load_novel_panels
+
+    runs.mkdir(parents=True, exist_ok=True)
+    started = time.perf_counter()
+    novel = None
+    for seed in S_SEEDS:
+        for strategy in S_STRATEGIES:
+            path = runs / f"{strategy}-seed{seed}.parquet"
+            if path.exists():
+                continue
+            if time.perf_counter() - started > 60 * max_minutes:
+                print(f"stopped after {max_minutes} minutes; rerun to continue", flush=True)
+                return
+            if novel is None:
+                novel = load_novel_panels(S_NOVEL_PANELS, env_factory=functools.partial(
+                    make_doorbell_env, panel_family=S_FAMILY))
+            config = ButtonsConfig(strategy=strategy, n_pushes=S_PUSHES, seed=seed, panel_seed=seed,
+                                   checkpoints=tuple(range(S_CHECKPOINT_EVERY, S_PUSHES + 1, S_CHECKPOINT_EVERY)),
+                                   n_eval_pushes=S_EVAL_PUSHES, novel_panel_seeds=S_NOVEL_PANELS,
+                                   panel_family=S_FAMILY)
+            run_started = time.perf_counter()
+            result = run_buttons(config, novel_panels=novel)
+            train = result.pushes.loc[result.pushes.phase == "train", [STEP, *S_PER_PUSH]]
+            checkpoints = result.evaluation[[STEP, *S_PER_CHECKPOINT]]
+            record = train.merge(checkpoints, on=STEP, how="left").assign(
+                strategy=strategy, seed=seed, wall_s=time.perf_counter() - run_started)
+            partial = path.with_suffix(".partial")
+            record.to_parquet(partial)
+            partial.replace(path)
+            print(f"{strategy} seed {seed}: {time.perf_counter() - run_started:.0f} s", flush=True)
+
+
+def analyse_over_s(runs: Path, out: Path, seed: int = 0) -> pd.DataFrame:
+    """Half-change times and lags of the second study (every saved run; seeds with both
+    strategies are reported)."""
+    from thomas.analysis.precedence import half_change_times, precedence
+    from thomas.io.atomic import write_csv_atomic
+
+    files = sorted(runs.glob("*-seed*.parquet"))
+    if not files:
+        raise SystemExit(f"no runs under {runs}")
+    results = pd.concat([pd.read_parquet(f) for f in files], ignore_index=True)
+    results["config_id"] = results["strategy"]
+    results["buzzer_detected"] = results["buzzer_detected"].astype(float)
+    metrics = {**S_REPRESENTATION, "success_rate": "rise"}
+    times = half_change_times(results, metrics=metrics, step=STEP)
+    out.mkdir(parents=True, exist_ok=True)
+    write_csv_atomic(times.rename(columns={"config_id": "strategy"}), out / "half_change.csv")
+    table = pd.concat([precedence(times, first=a, second=b, seed=seed) for a, b in S_PAIRS],
+                      ignore_index=True).rename(columns={"config_id": "strategy"})
+    write_csv_atomic(table, out / "precedence.csv")
+    summary = (times.groupby(["config_id", "metric"]).half_change
+               .agg(runs="size", with_change="count", median="median",
+                    q25=lambda v: v.quantile(0.25), q75=lambda v: v.quantile(0.75))
+               .reset_index().rename(columns={"config_id": "strategy"}))
+    write_csv_atomic(summary, out / "half_change_summary.csv")
+    curves = (results.groupby(["strategy", STEP])[[*S_PER_CHECKPOINT, "h_m_given_v_reachable_bits",
+                                                   "i_m_v_reachable_bits"]].median().reset_index())
+    write_csv_atomic(curves, out / "median_curves.csv")
+    wall = results.groupby(["strategy", "seed"]).wall_s.first()
+    with pd.option_context("display.width", 220, "display.max_columns", 30):
+        print("runs per strategy:", results.groupby("strategy").seed.nunique().to_dict(),
+              f"median wall {wall.median():.0f} s")
+        print(summary.to_string())
+        print(table.to_string())
+    return table
+
+
 def run_sweep_from_spec(runs: Path, workers: int) -> None:
     from thomas.experiments.sweep import SweepSpec, run_sweep
 
@@ -93,15 +201,16 @@ def detector_controls(seed: int = 0) -> pd.DataFrame:
     return pd.DataFrame(rows)
 
 
-def lag_null(seed: int = 0) -> pd.DataFrame:
-    """Half-change lags of simulated studies in which both measures change at the same onset."""
+def lag_null(seed: int = 0, checkpoint_every: int = CHECKPOINT_EVERY) -> pd.DataFrame:
+    """Half-change lags of simulated studies in which both measures change at the same onset
+    (representation every push, behaviour every ``checkpoint_every`` pushes)."""
     from thomas.analysis.generators import add_noise
     from thomas.analysis.precedence import half_change_step
     from thomas.analysis.study import paired_lag
 
     rng = np.random.default_rng(seed)
     every = np.arange(1.0, PUSHES + 1)
-    checkpoints = np.arange(CHECKPOINT_EVERY, PUSHES + 1, CHECKPOINT_EVERY, dtype=float)
+    checkpoints = np.arange(checkpoint_every, PUSHES + 1, checkpoint_every, dtype=float)
     rows = []
     for study in range(NULL_STUDIES):
         first, second = [], []
@@ -199,7 +308,24 @@ def main() -> None:
     parser.add_argument("--controls", action="store_true", help="also (re)compute the matched controls")
     parser.add_argument("--controls-only-detector", action="store_true",
                         help="with --controls: only the detector's (seconds), not the lag null (~1 min)")
+    parser.add_argument("--over-s", action="store_true",
+                        help="the second study: H2 with the measures over S (module docstring)")
+    parser.add_argument("--max-minutes", type=float, default=20.0,
+                        help="with --over-s: start no new run after this many minutes")
     args = parser.parse_args()
+    if args.over_s:
+        runs = ROOT / "runs" / "h2-s" if args.runs == ROOT / "runs" / "h2" else args.runs
+        out = STUDY_S if args.out == STUDY else args.out
+        if not args.analyse_only:
+            run_over_s(runs, args.max_minutes)
+        analyse_over_s(runs, out)
+        if args.controls:
+            from thomas.io.atomic import write_csv_atomic
+
+            null = lag_null(checkpoint_every=S_CHECKPOINT_EVERY)
+            write_csv_atomic(null, out / "lag_null.csv")
+            print(f"lag null: CI excludes 0 in {null.excludes_zero.mean():.3f} of {len(null)} studies")
+        return
     if not args.analyse_only:
         run_sweep_from_spec(args.runs, args.workers)
     analyse(args.runs, args.out)
