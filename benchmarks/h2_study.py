@@ -31,7 +31,7 @@ look-alike AP and AP on the novel panels; behaviour: exploitation success. Half-
 lags as in the first study (:mod:`thomas.analysis.precedence`); runs are saved one file per run
 under ``runs/h2-s/`` (resumable), results in ``docs/study/buttons-h2-s/``::
 
-    MUJOCO_GL=egl .venv/bin/python benchmarks/h2_study.py --over-s --max-minutes 20
+    MUJOCO_GL=egl .venv/bin/python benchmarks/h2_study.py --over-s --max-minutes 20 [--part 1/2]
     .venv/bin/python benchmarks/h2_study.py --over-s --analyse-only
 """
 
@@ -97,9 +97,11 @@ S_PER_CHECKPOINT = ("success_rate", "surprise_bits_mean", "lookalike_ap_mean", "
                     "precision_at_k_mean", "log_loss_bits_mean", "brier_mean")
 
 
-def run_over_s(runs: Path, max_minutes: float) -> None:
+def run_over_s(runs: Path, max_minutes: float, part: int = 0, parts: int = 1) -> None:
     """Run the second study's runs in the registered order until done or ``max_minutes`` have
-    passed (a run in progress is finished; saved runs are skipped)."""
+    passed (a run in progress is finished; saved runs are skipped). With ``parts`` > 1 this
+    process takes the seeds ``part``, ``part + parts``, ... of :data:`S_SEEDS` (processes that
+    run at once share the seeds without racing for a run)."""
     import functools
 
     from thomas.buttons import run_buttons
@@ -109,7 +111,7 @@ def run_over_s(runs: Path, max_minutes: float) -> None:
     runs.mkdir(parents=True, exist_ok=True)
     started = time.perf_counter()
     novel = None
-    for seed in S_SEEDS:
+    for seed in list(S_SEEDS)[part::parts]:
         for strategy in S_STRATEGIES:
             path = runs / f"{strategy}-seed{seed}.parquet"
             if path.exists():
@@ -312,12 +314,15 @@ def main() -> None:
                         help="the second study: H2 with the measures over S (module docstring)")
     parser.add_argument("--max-minutes", type=float, default=20.0,
                         help="with --over-s: start no new run after this many minutes")
+    parser.add_argument("--part", default="1/1",
+                        help="with --over-s: K/N runs every N-th seed from the K-th (two processes: 1/2 and 2/2)")
     args = parser.parse_args()
     if args.over_s:
+        part, parts = (int(v) for v in args.part.split("/"))
         runs = ROOT / "runs" / "h2-s" if args.runs == ROOT / "runs" / "h2" else args.runs
         out = STUDY_S if args.out == STUDY else args.out
         if not args.analyse_only:
-            run_over_s(runs, args.max_minutes)
+            run_over_s(runs, args.max_minutes, part - 1, parts)
         analyse_over_s(runs, out)
         if args.controls:
             from thomas.io.atomic import write_csv_atomic
