@@ -1,0 +1,116 @@
+"""``thomas phase detect`` and ``thomas phase study``: phase transitions in learning
+trajectories."""
+
+from __future__ import annotations
+
+import typer
+from rich.console import Console
+from rich.text import Text
+
+from thomas.cli import app, console, err_console, reports_input_errors
+from thomas.cli.options import _check_number, _check_output_file, _check_output_folder, _check_seed, _output_folder
+from thomas.errors import InputError
+from thomas.params import Integer, check
+
+phase_app = typer.Typer(help="Phase transitions in learning trajectories.", no_args_is_help=True)
+app.add_typer(phase_app, name="phase")
+
+
+@phase_app.command("detect")
+@reports_input_errors
+def phase_detect(
+    curves: str = typer.Argument(..., help="CSV with columns run,step,<metric>."),
+    metric: str = typer.Option("value", "--metric", "-m", help="Metric column to analyse."),
+    as_json: bool = typer.Option(False, "--json", help="Print JSON instead of a table."),
+    plot: str = typer.Option(None, "--plot", help="Write a figure of the runs and onsets here."),
+    bic_margin: float = typer.Option(None, "--bic-margin", help="Evidence required (BIC units)."),
+    max_width: float = typer.Option(
+        None, "--max-width", help="Largest abrupt logistic scale, as a fraction of the run."
+    ),
+    bootstrap: int = typer.Option(
+        0, "--bootstrap", help="Parametric-bootstrap replicates for p_smooth (0: BIC margin)."
+    ),
+    seed: int = typer.Option(0, "--seed", help="Seed of the bootstrap."),
+) -> None:
+    """Detect abrupt transitions (vs smooth exponential/power/linear learning) in each run."""
+    import json
+
+    from thomas.analysis.curves import read_curves
+    from thomas.analysis.phase import MAX_BOOTSTRAP, PhaseDetector, format_step, phase_report
+
+    _check_number("--bic-margin", bic_margin)
+    _check_number("--max-width", max_width, above=0.0, at_most=1.0)
+    check("--bootstrap", bootstrap, Integer(0, MAX_BOOTSTRAP))
+    _check_seed("--seed", seed)
+    _check_output_file("--plot", plot, figure=True)
+    options = {"n_bootstrap": bootstrap, "seed": seed}
+    if bic_margin is not None:
+        options["bic_margin"] = bic_margin
+    if max_width is not None:
+        options["max_width_fraction"] = max_width
+    PhaseDetector(**options).validate_params()
+    table = read_curves(curves, metric=metric)
+    with err_console.status(f"analysing {table['run'].nunique()} runs"):
+        results = PhaseDetector(**options).detect(table, metric=metric, validated=True)
+    if plot:
+        from thomas.analysis.figures import plot_phase_runs
+
+        plot_phase_runs(table, results, plot, metric=metric)
+    if as_json:
+        print(json.dumps(phase_report(results, metric=metric, source=str(curves))))
+        return
+    from rich.table import Table
+
+    view = Table(title=Text(f"phase transitions in {curves} ({metric})"))
+    for name in ("run", "transition", "onset", "95% CI", "width", "best smooth", "dBIC"):
+        view.add_column(name)
+    fmt = lambda x: "-" if x is None else f"{x:.4g}"  # noqa: E731
+    spans = table.groupby("run")["step"].agg(lambda s: s.max() - s.min())
+    for r in results:
+        span = float(spans.get(r.run, 0.0))
+        ci = "-" if r.ci is None else f"[{format_step(r.ci[0], span)}, {format_step(r.ci[1], span)}]"
+        view.add_row(Text(r.run), "yes" if r.transition else "no", format_step(r.onset, span), ci,
+                     fmt(r.width), str(r.best_smooth_model), fmt(r.delta_bic))
+    Console(width=max(console.width, 120)).print(view)  # onsets at full width, not cut with "…"
+    if plot:
+        console.print(f"figure: {plot}", markup=False, highlight=False)
+
+
+@phase_app.command("study")
+@reports_input_errors
+def phase_study(
+    source: str = typer.Argument(..., help="Sweep folder, or its results .parquet/.csv."),
+    metric: list[str] = typer.Option(..., "--metric", "-m", help="Metric column (repeatable)."),
+    step: str = typer.Option("step", "--step", help="Time column."),
+    out: str = typer.Option(..., "--out", "-o", help="Folder for report.md, tables, figures."),
+    flags: bool = typer.Option(True, "--flags/--no-flags", help="Compute catastrophe flags."),
+    seed: int = typer.Option(0, "--seed", help="Seed of bootstraps, jitter and surrogates."),
+) -> None:
+    """Transitions per config and metric of a sweep, their coincidence, flags; writes a report."""
+    from pathlib import Path
+
+    from thomas.analysis.study import (analyse_sweep, load_sweep_results, rows_without_value,
+                                       write_study)
+
+    _check_seed("--seed", seed)
+    _check_output_folder("--out", out)
+    path = Path(source)
+    if not path.exists():
+        raise FileNotFoundError(2, "no such file", source)
+    try:
+        table = load_sweep_results(path)
+        with err_console.status("analysing the sweep"):
+            study = analyse_sweep(table, metrics=metric, step=step, flags=flags, seed=seed)
+        for name in metric:  # NaN rows are steps a metric was not measured at: say so, once
+            left_out = rows_without_value(table, metric=name)
+            if left_out:
+                err_console.print(f"warning: --metric {name}: {left_out} of {len(table)} rows have "
+                                  "no value (steps it was not measured at) and were left out",
+                                  markup=False, highlight=False, soft_wrap=True)
+        with _output_folder(out):
+            report = write_study(study, out, title=f"Phase study of {source}")
+    except ValueError as error:
+        if isinstance(error, InputError):
+            raise
+        raise InputError(str(error), path=source) from None
+    console.print(f"report: {report}", markup=False, highlight=False)
