@@ -114,6 +114,13 @@ class ButtonsConfig:
         None (default): :data:`~thomas.buttons.refinement.DEFAULT_N_REFINED_CANDIDATES` with
         ``landing="distribution"``, 0 with ``"point"`` (:attr:`refined_candidates` is the value
         used). N > 0 needs ``landing="distribution"``.
+    contacts : {"tip", "any"}
+        Which parts of the finger the pushes may touch with (:data:`thomas.sim.push.CONTACT_MODES`):
+        the level finger's tip, or also its pad, side and knuckle (a tilted approach).
+    labels : {"press", "audio-density"}
+        Where the visual model's labels come from (:mod:`thomas.buttons.labels`): press outcomes
+        (the seed) or the thresholded density of auditory events along the fingertip's track (the
+        prior work).
     """
 
     strategy: str = DEFAULT_STRATEGY
@@ -132,11 +139,19 @@ class ButtonsConfig:
     switch_patience: int = DEFAULT_SWITCH_PATIENCE
     n_refined_candidates: int | None = None
     panel_family: str = "classic"
+    contacts: str = "tip"
+    labels: str = "press"
 
     def __post_init__(self) -> None:
+        from thomas.buttons.labels import LABEL_SOURCES
         from thomas.sim.panel import panel_family
+        from thomas.sim.push import CONTACT_MODES
 
         panel_family(self.panel_family)
+        if self.contacts not in CONTACT_MODES:
+            raise InputError(f"unknown contacts mode {self.contacts!r}; valid: {', '.join(CONTACT_MODES)}")
+        if self.labels not in LABEL_SOURCES:
+            raise InputError(f"unknown label source {self.labels!r}; valid: {', '.join(LABEL_SOURCES)}")
         for name in ("seed", "panel_seed"):  # stored as 64-bit integers (Parquet)
             check(name, getattr(self, name), Seed())
         check("novel_panel_seeds", self.novel_panel_seeds, ListOf(Seed()))

@@ -6,6 +6,7 @@ import math
 
 import numpy as np
 
+from thomas.buttons.labels import DEFAULT_LABELS, make_patch_labels
 from thomas.buttons.measures import entropy_parts
 from thomas.buttons.refinement import elite_positions, refine_behaviours
 from thomas.errors import InputError
@@ -131,6 +132,8 @@ class ButtonLearner:
         self.forward_model = self._new_forward_model()
         self.n_forward_samples = 0
         self.n_observed = 0
+        #: Where the visual model's labels come from (:mod:`thomas.buttons.labels`).
+        self.patch_labels = make_patch_labels(getattr(config, "labels", DEFAULT_LABELS), self.rows, self.cols)
 
     def _new_forward_model(self) -> LWPR:
         return LWPR(
@@ -380,11 +383,15 @@ class ButtonLearner:
             "refined_choice": bool(chosen >= n_drawn), **_strategy_state(strategy),
         }
 
-    def learn(self, behaviour, location_px, buzzer_detected: bool) -> int | None:
-        """Steps 8-9. Returns the observed patch (None if the fingertip was not seen)."""
+    def learn(self, behaviour, location_px, buzzer_detected: bool, track_px=None) -> int | None:
+        """Steps 8-9. Returns the observed patch (None if the fingertip was not seen).
+
+        ``track_px`` (n, 2): the fingertip's image track during the heard events, for the
+        audio-density labels (:mod:`thomas.buttons.labels`; ``config.labels``)."""
         patch = self.patch_of(location_px)
         if location_px is None or not np.all(np.isfinite(np.asarray(location_px, dtype=float))):
             return None
+        self.patch_labels.update(patch, bool(buzzer_detected), np.zeros((0, 2)) if track_px is None else track_px)
         free = np.asarray(behaviour, dtype=np.float64)[self.free]
         location = np.asarray(location_px, dtype=np.float64)
         self.forward_model.partial_fit(free[None, :], location[None, :])
@@ -395,7 +402,7 @@ class ButtonLearner:
         seen = bool(self.visible[patch])
         self.memory.record(patch, OUTCOME_BUZZER if buzzer_detected else OUTCOME_SILENT,
                            self.features[patch, APPEARANCE_FEATURES] if seen else None)
-        labelled, labels = self.memory.labels()
+        labelled, labels = self.patch_labels.labels(self.memory)
         if not self.visible.all():  # a dark patch's features say nothing about what it looks like
             keep = self.visible[labelled]
             labelled, labels = labelled[keep], labels[keep]

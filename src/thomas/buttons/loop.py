@@ -22,6 +22,8 @@ from thomas.buttons.evaluation import (
     load_novel_panels,
     novel_scores,
 )
+from thomas.buttons.contacts import ContactFrames, contact_columns
+from thomas.buttons.labels import EventCloud
 from thomas.buttons.learner import ButtonLearner
 from thomas.buttons.measures import area_under_curve, pushes_to_threshold, surprise_bits
 from thomas.buttons.robot import SavedRobot
@@ -93,6 +95,10 @@ class ButtonsResult:
         The first novel panel's board patches (outlined on the heat map).
     robot : SavedRobot or None
         The learned models at the end of the run (:mod:`thomas.buttons.robot`).
+    figure_arrays : dict of str -> ndarray
+        What Figs. 7 and 8a need beyond the tables: frames of presses that rang with a part
+        other than the tip (:class:`thomas.buttons.contacts.ContactFrames`) and the auditory
+        event cloud (:class:`thomas.buttons.labels.EventCloud`); saved into ``images.npz``.
 
     With world changes, ``evaluation`` has an ``after_change`` column (the changes made right
     before that checkpoint, "" for the regular ones) and ``summary["changes"]`` one entry per
@@ -115,6 +121,7 @@ class ButtonsResult:
     novel_functional_patches: np.ndarray | None = field(default=None)
     novel_board_patches: np.ndarray | None = field(default=None)
     robot: SavedRobot | None = field(default=None)
+    figure_arrays: dict = field(default_factory=dict)
 
 
 def _info_location(info) -> tuple[float, float] | None:
@@ -173,7 +180,8 @@ def run_buttons(
     ButtonsResult
     """
     if env_factory is None:
-        env_factory = functools.partial(make_doorbell_env, panel_family=config.panel_family)
+        env_factory = functools.partial(make_doorbell_env, panel_family=config.panel_family,
+                                        contacts=config.contacts)
     changes = sorted(changes, key=lambda change: change.push)
     late = [c.text for c in changes if c.push > config.n_pushes]
     if late:
@@ -222,6 +230,7 @@ def run_buttons(
     first_reliable = None
     switch_push = None
     surprises: list[float] = []
+    contact_frames, event_cloud = ContactFrames(), EventCloud()
 
     def state() -> dict:
         """The learner's information measures after the latest push."""
@@ -333,7 +342,9 @@ def run_buttons(
         seen = learner.patch_of(location)
         surprise = np.nan if seen is None else \
             float(surprise_bits(learner.visual_buzzer_probability([seen])[0], detected)[0])
-        observed_patch = learner.learn(decision["behaviour"], location, detected)
+        observed_patch = learner.learn(decision["behaviour"], location, detected, info.get("audio_track_px"))
+        contact_frames.add(push + 1, info)
+        event_cloud.add(push + 1, info)
         row = _row(decision, info, learner, "train", push + 1, push)
         row["observed_patch"] = -1 if observed_patch is None else observed_patch
         row["step_s"] = time.perf_counter() - started
@@ -395,7 +406,8 @@ def run_buttons(
     if robot is not None:
         summary["carried_forgotten_cells"] = carried_forgotten
     return ButtonsResult(config, pushes, evaluation_frame, summary, panel_image, novel_image,
-                         novel_probability, novel_patches, novel_board, SavedRobot.of(learner))
+                         novel_probability, novel_patches, novel_board, SavedRobot.of(learner),
+                         {**contact_frames.arrays(), **event_cloud.arrays()})
 
 
 def _recovery(records: list[dict], evaluation: list[dict]) -> None:
@@ -474,6 +486,7 @@ def _row(decision: dict, info: dict, learner: ButtonLearner, phase: str, trainin
         "buzzer_detected": bool(info.get("buzzer_detected", False)),
         "buzzer_true": bool(info.get("buzzer_true", False)),
         "pressed_button": -1 if info.get("pressed_button") is None else int(info.get("pressed_button")),
+        **contact_columns(info),
     }
     if location is not None and np.isfinite(row["predicted_x"]):
         row["forward_error_px"] = float(math.hypot(location[0] - row["predicted_x"], location[1] - row["predicted_y"]))

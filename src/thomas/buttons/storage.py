@@ -24,7 +24,8 @@ def save_result(result: ButtonsResult, out_dir) -> dict[str, Path]:
 
     Files: ``pushes.parquet`` (one row per push), ``evaluation.parquet`` (one row per checkpoint),
     ``summary.json`` and ``images.npz`` (training-panel image, first novel panel's image, the
-    final Pr(V=buzzer|p) heat map, its functional-patch mask and board-patch mask) -- everything the figures need --
+    final Pr(V=buzzer|p) heat map, its functional-patch mask and board-patch mask, the press frames and
+    the auditory event cloud of Figs. 7 and 8a) -- everything the figures need --
     and the robot's learned models (``robot.json``, ``robot.pkl``: :mod:`thomas.buttons.robot`).
 
     Returns
@@ -43,6 +44,7 @@ def save_result(result: ButtonsResult, out_dir) -> dict[str, Path]:
                       novel_functional_patches=result.novel_functional_patches)
         if result.novel_board_patches is not None:
             arrays["novel_board_patches"] = result.novel_board_patches
+    arrays.update(result.figure_arrays)
 
     with atomic_path(paths[IMAGES_FILE]) as temporary, open(temporary, "wb") as handle:
         np.savez_compressed(handle, **arrays)

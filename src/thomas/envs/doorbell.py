@@ -25,6 +25,19 @@ Each ``step`` is one push (about 0.5-0.7 s of simulated time).  ``info``:
     Physics ground truth for evaluation only (index of the button that rang, or -1).
 ``audio_events``
     The detector's events: list of (onset_s, offset_s, peak_hz).
+``audio_track_px``
+    (n, 2) image positions of the fingertip during the detected events, one every
+    :data:`TRACK_PERIOD_S` of each event: the projection of its marker, shifted by the tracker's
+    error at the deepest press so that the track passes through ``press_location_px`` (empty
+    when nothing was heard or the fingertip was not seen).  The prior work's labels are built
+    from it (:mod:`thomas.buttons.labels`).
+``contact_part``, ``contact_location_px``
+    Which part of the finger touched the cap pressed deepest (``"tip"``, ``"pad"``, ``"side"``,
+    ``"knuckle"`` or ``"none"``; :mod:`thomas.sim.push`) and the projection of that contact
+    point into the image (None for ``"none"``), beside the tracked ``press_location_px``.
+``press_frame``
+    The (480, 640, 3) uint8 image rendered at the moment of deepest press (the frame the
+    fingertip was tracked in).
 
 With ``mcap_path`` the env records every push to MCAP (:mod:`thomas.io.mcap`) on a time
 line of consecutive pushes: the pre-press joint targets on ``/thomas/commands``, the joint
@@ -49,7 +62,7 @@ import numpy as np
 from gymnasium import spaces
 
 from thomas.sim.audio import AUDIO_RATE_HZ, BuzzerDetector, synthesize_push_audio
-from thomas.sim.camera import IMAGE_HEIGHT, IMAGE_WIDTH, EyeCamera
+from thomas.sim.camera import FRAME_PERIOD_S, IMAGE_HEIGHT, IMAGE_WIDTH, EyeCamera
 from thomas.sim.panel import PanelSpec, generate_panel
 from thomas.sim.push import BEHAVIOUR_DIM, BEHAVIOUR_NAMES, PushController
 from thomas.sim.world import World
@@ -57,6 +70,8 @@ from thomas.vision.tracking import ColourMarkerTracker
 
 #: Tolerance on the action bounds (float32 round-off of a value on the boundary).
 ACTION_TOLERANCE = 1e-6
+#: Sampling period (s) of the fingertip's track during an auditory event: a camera frame.
+TRACK_PERIOD_S = FRAME_PERIOD_S
 
 
 class DoorbellPanelEnv(gym.Env):
@@ -79,12 +94,16 @@ class DoorbellPanelEnv(gym.Env):
         The acoustic event detector (default parameters otherwise).
     mcap_path : path, optional
         Record the pushes to this MCAP file (written on :meth:`close`).
+    contacts : {"tip", "any"}
+        Which parts of the finger the pushes may touch with (:data:`thomas.sim.push.CONTACT_MODES`):
+        the level finger's tip (default) or, with a tilted approach, its pad, side or knuckle too.
     """
 
     metadata = {"render_modes": ["rgb_array"], "render_fps": 2}
 
     def __init__(self, panel_seed: int = 0, panel: PanelSpec | None = None, render_mode: str | None = None,
-                 detector: BuzzerDetector | None = None, mcap_path=None, panel_family: str = "classic") -> None:
+                 detector: BuzzerDetector | None = None, mcap_path=None, panel_family: str = "classic",
+                 contacts: str = "tip") -> None:
         if render_mode not in (None, "rgb_array"):
             raise ValueError(f"render_mode must be None or 'rgb_array' (headless), got {render_mode!r}")
         self.render_mode = render_mode
@@ -92,7 +111,7 @@ class DoorbellPanelEnv(gym.Env):
         self.panel = (panel.validate() if panel is not None else generate_panel(int(panel_seed), panel_family))
         self.world = World(panel=self.panel)
         self.camera = EyeCamera(self.world, "eye")
-        self.controller = PushController(self.world)
+        self.controller = PushController(self.world, contacts=contacts)
         self.detector = detector or BuzzerDetector()
         fingertip = self.world.markers[self.world.fingertip_marker_index]
         self.tracker = ColourMarkerTracker({fingertip.name: fingertip.rgb})
@@ -183,6 +202,10 @@ class DoorbellPanelEnv(gym.Env):
         frame = self.camera.render()
         true_px, _ = self.camera.project(self.world.fingertip_marker_position_m()[None, :])
         found = self.tracker.track(frame).get("fingertip")
+        contact_px = None
+        if trace.contact_part != "none":
+            pixel, _ = self.camera.project(trace.contact_point_m[None, :])
+            contact_px = (float(pixel[0, 0]), float(pixel[0, 1]))
         self.controller.park()
         self._last_frame = frame
         audio = synthesize_push_audio(trace.ringing, self.buzzer_hz, trace.joint_speed_rad_s,
@@ -202,11 +225,26 @@ class DoorbellPanelEnv(gym.Env):
             "cap_max_displacement_m": trace.cap_displacement_m.max(axis=0) if trace.cap_displacement_m.size
             else np.zeros(0),
             "push_duration_s": trace.duration_s,
+            "audio_track_px": self._event_track(trace, events, found, true_px[0]),
+            "contact_part": trace.contact_part,
+            "contact_location_px": contact_px,
+            "press_frame": frame,
         }
         if self._recorder is not None:
             self._record(trace, b, frame, found, events, info)
         self._clock_s += trace.duration_s
         return self._parked_image.copy(), float(detected), False, False, info
+
+    def _event_track(self, trace, events, found, true_px) -> np.ndarray:
+        """(n, 2) image positions of the fingertip during the detected events (``info``)."""
+        if found is None or not events:
+            return np.zeros((0, 2))
+        every = max(1, int(round(TRACK_PERIOD_S / trace.dt_s)))
+        steps = np.concatenate([np.arange(int(np.ceil(max(e.onset_s, 0.0) / trace.dt_s)),
+                                          int(np.floor(e.offset_s / trace.dt_s)) + 1, every) for e in events])
+        steps = steps[steps < len(trace.fingertip_marker_m)]
+        pixels, _ = self.camera.project(trace.fingertip_marker_m[steps])
+        return pixels + (np.array([found.x, found.y]) - true_px)
 
     def _record(self, trace, behaviour, frame, found, events, info) -> None:
         from thomas.sim.world import JOINTS

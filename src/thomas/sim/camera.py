@@ -22,6 +22,8 @@ import numpy as np
 IMAGE_WIDTH, IMAGE_HEIGHT = 640, 480
 #: Name of the camera in ``assets/room.xml``.
 EYE_CAMERA = "eye"
+#: Time between two frames of the eye camera (s): 30 Hz.
+FRAME_PERIOD_S = 1.0 / 30.0
 #: Line-of-sight test of :meth:`EyeCamera.markers_in_sight`: ray offsets (in marker radii, image
 #: right/up), how many rays must be clear, and the slack on the hit distance (m).
 RAY_OFFSETS = ((0.0, 0.0), (0.7, 0.0), (-0.7, 0.0), (0.0, 0.7), (0.0, -0.7))

@@ -10,6 +10,21 @@ A behaviour is ``b = (waist, lift, reach, depth)`` in ``[-1, 1]^4``:
 * ``depth`` sets how far (m) the finger then advances along its own axis,
   :data:`DEPTH_RANGE_M`.
 
+Which part of the finger touches is set by the controller's ``contacts`` (:data:`CONTACT_MODES`):
+
+* ``"tip"`` (default): as above, the finger level and advancing along its own axis, so the tip
+  leads;
+* ``"any"``: the approach is tilted.  The wrist pitches the finger by
+  ``APPROACH_PITCH_HALF_RANGE_RAD * reach`` (tip down for reach > 0, up for reach < 0) about the
+  same pre-press fingertip point, and the finger advances *horizontally* along the same push line,
+  so a steep finger meets the panel with its side, its pad or its knuckle (the hand's flange and
+  wrist hub) instead of its tip.  The behaviour space is unchanged.
+
+Every push records which finger part touched a cap (:data:`CONTACT_PARTS`), read from MuJoCo's
+contacts at the moment the touched cap was pressed deepest: ``"tip"`` or ``"pad"`` on the finger's
+end sphere (within / beyond :data:`TIP_HALF_ANGLE_RAD` of the finger's axis), ``"side"`` on the
+finger's shaft, ``"knuckle"`` on the hand or wrist, ``"none"`` when no finger part touched a cap.
+
 The push is executed by the robot's low-level controller (:mod:`thomas.sim.kinematics`):
 the arm is placed at the pre-press configuration (the approach through free space is not
 simulated), a straight-line reference advances at :data:`PUSH_SPEED_M_PER_S` and stops
@@ -54,6 +69,19 @@ DEEPEST_RESOLUTION_M = 1e-6
 CAP_SETTLE_S = 0.3
 #: Parked configuration (rad): arm turned away and folded, out of the eye's view.
 PARK_CONFIG_RAD = np.array([1.9, -0.35, 1.9, 0.0, 0.0])
+#: Which parts of the finger may make contact (module docstring).
+CONTACT_MODES = ("tip", "any")
+#: ``contacts="any"``: finger pitch (rad, tip down) at reach = +1; -1 pitches it up as much.
+APPROACH_PITCH_HALF_RANGE_RAD = 1.35
+#: Parts of the finger a push can touch a cap with, in the per-push ``contact_part``.
+CONTACT_PARTS = ("tip", "pad", "side", "knuckle", "none")
+#: A contact on the finger's end sphere within this angle (rad) of the finger axis is the tip.
+TIP_HALF_ANGLE_RAD = np.deg2rad(45.0)
+#: Robot geoms (``sim/assets/arm.xml``) of the tip sphere and the finger's shaft; every other
+#: robot geom touching a cap is the knuckle.
+TIP_GEOM, SHAFT_GEOM = "fingertip_pad", "finger"
+#: Fraction of the arm's full stretch a tilted push line may reach (beyond it, it is cut).
+STRETCH_FRACTION = 0.995
 
 
 @dataclass
@@ -76,6 +104,13 @@ class PushTrace:
         Fingertip world position at that moment.
     deepest_step : int
         Step index of that moment.
+    fingertip_marker_m : ndarray, shape (n_steps, 3)
+        World position of the centre of the fingertip's colour marker (the point the eye tracks)
+        at every step (m).
+    contact_part : str
+        The finger part that touched the cap pressed deepest (:data:`CONTACT_PARTS`).
+    contact_point_m : ndarray, shape (3,)
+        World position of that contact at the moment the cap was deepest (NaN for ``"none"``).
     """
 
     dt_s: float
@@ -86,6 +121,9 @@ class PushTrace:
     deepest_fingertip_m: np.ndarray
     deepest_step: int
     phases: dict = field(default_factory=dict)
+    fingertip_marker_m: np.ndarray = field(default_factory=lambda: np.zeros((0, 3)))
+    contact_part: str = "none"
+    contact_point_m: np.ndarray = field(default_factory=lambda: np.full(3, np.nan))
 
     @property
     def duration_s(self) -> float:
@@ -111,10 +149,15 @@ class PushController:
     ----------
     world : thomas.sim.world.World
         A world with the robot (and usually a panel).
+    contacts : {"tip", "any"}
+        Which finger parts the approach lets touch (module docstring).
     """
 
-    def __init__(self, world) -> None:
+    def __init__(self, world, contacts: str = "tip") -> None:
+        if contacts not in CONTACT_MODES:
+            raise ValueError(f"unknown contacts mode {contacts!r}; valid: {', '.join(CONTACT_MODES)}")
         self.world = world
+        self.contacts = contacts
         self.geometry = ArmGeometry.from_model(world.model)
         s0, e0 = self.geometry.level_ik(PRE_PRESS_CENTRE_R_M, PRE_PRESS_CENTRE_Z_M)
         self.centre = np.array([0.0, s0, e0])
@@ -142,7 +185,18 @@ class PushController:
     def pre_press_config(self, behaviour: np.ndarray) -> np.ndarray:
         """(5,) joint configuration (rad) of the pre-press pose of behaviour b."""
         waist, shoulder, elbow = self.centre + self.synergies @ np.asarray(behaviour[:3], float)
-        return np.array([waist, shoulder, elbow, -(shoulder + elbow), 0.0])
+        pitch = self.approach_pitch_rad(behaviour)
+        if pitch == 0.0:
+            return np.array([waist, shoulder, elbow, -(shoulder + elbow), 0.0])
+        r_m, z_m = self.geometry.level_fingertip(shoulder, elbow)
+        return self._targets(waist, np.array([r_m]), z_m, pitch)[0]
+
+    def approach_pitch_rad(self, behaviour: np.ndarray) -> float:
+        """Pitch of the finger (rad, tip down) during the push of behaviour b: 0 with
+        ``contacts="tip"``, :data:`APPROACH_PITCH_HALF_RANGE_RAD` times the reach with ``"any"``."""
+        if self.contacts == "tip":
+            return 0.0
+        return float(APPROACH_PITCH_HALF_RANGE_RAD * float(behaviour[2]))
 
     @staticmethod
     def depth_m(behaviour: np.ndarray) -> float:
@@ -187,6 +241,40 @@ class PushController:
         targets[:, 3] = -(shoulder + elbow)
         return targets
 
+    def _targets(self, waist: float, r_m: np.ndarray, z_m: float, pitch_rad: float) -> np.ndarray:
+        """(n, 5) joint targets putting the fingertip at radii ``r_m`` and height ``z_m`` with the
+        finger pitched by ``pitch_rad`` (tip down); the level targets for a pitch of 0."""
+        if pitch_rad == 0.0:
+            return self._level_targets(waist, r_m, z_m)
+        # The wrist axis lies hand_m behind the tip along the finger; the level IK of the point
+        # hand_m in front of the wrist places the wrist, and the wrist joint adds the pitch.
+        geometry = self.geometry
+        wrist_r = np.atleast_1d(r_m) - geometry.hand_m * np.cos(pitch_rad)
+        wrist_z = z_m + geometry.hand_m * np.sin(pitch_rad)
+        # A push line beyond the arm's reach ends where the stretched arm does (a miss).
+        height = wrist_z - geometry.shoulder_height_m
+        reach = STRETCH_FRACTION * (geometry.upper_arm_m + geometry.forearm_m)
+        wrist_r = np.minimum(wrist_r, np.sqrt(max(reach ** 2 - height ** 2, 0.0)))
+        targets = self._level_targets(waist, wrist_r + self.geometry.hand_m, wrist_z)
+        targets[:, 3] += pitch_rad
+        return targets
+
+    def _contact_lookup(self) -> tuple[np.ndarray, np.ndarray]:
+        """Per geom of the model: the cap index (-1: not a cap) and the finger part code (index
+        into :data:`CONTACT_PARTS`, the tip sphere as ``"tip"``; -1: not the robot's)."""
+        import mujoco
+
+        model = self.world.model
+        cap_of = np.full(model.ngeom, -1)
+        cap_of[self.world.cap_geom_ids] = np.arange(len(self.world.cap_geom_ids))
+        part_of = np.full(model.ngeom, -1)
+        base = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_BODY, "base")
+        robot = model.body_rootid[model.geom_bodyid] == base
+        part_of[robot] = CONTACT_PARTS.index("knuckle")
+        for name, part in ((SHAFT_GEOM, "side"), (TIP_GEOM, "tip")):
+            part_of[mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_GEOM, name)] = CONTACT_PARTS.index(part)
+        return cap_of, part_of
+
     def push(self, behaviour: np.ndarray) -> PushTrace:
         """Execute one push from behaviour b (already validated) and return its trace."""
         import mujoco
@@ -195,8 +283,9 @@ class PushController:
         model, data = world.model, world.data
         dt = world.timestep_s
         q0 = self.pre_press_config(behaviour)
-        waist = q0[0]
-        r0, z0 = self.geometry.level_fingertip(q0[1], q0[2])
+        waist, shoulder, elbow = self.centre + self.synergies @ np.asarray(behaviour[:3], float)
+        r0, z0 = self.geometry.level_fingertip(shoulder, elbow)
+        pitch = self.approach_pitch_rad(behaviour)
         travel = self.depth_m(behaviour)
         axis = np.array([np.cos(waist), np.sin(waist), 0.0])
 
@@ -213,7 +302,7 @@ class PushController:
         n_release = int(round(RELEASE_S / dt))
         n_press_max = int(np.ceil(travel / (PUSH_SPEED_M_PER_S * dt)))
         references = np.minimum(travel, PUSH_SPEED_M_PER_S * dt * np.arange(1, n_press_max + 1))
-        press_targets = self._level_targets(waist, r0 + references, z0)
+        press_targets = self._targets(waist, r0 + references, z0, pitch)
         n_max = n_settle + n_press_max + n_hold + n_retract + n_release
         cap_adr = world.cap_qpos_addresses
         dof_adr = world.robot_addresses[1]
@@ -225,6 +314,30 @@ class PushController:
         progress = np.zeros(n_max)
         phase_steps = {}
         deepest = {"progress": -np.inf, "step": 0, "qpos": data.qpos.copy(), "tip": start_tip}
+        tips = np.zeros((n_max, 3))
+        marker = world.marker_geom_ids[world.fingertip_marker_index]
+        geom_xpos = data.geom_xpos
+        cap_of, part_of = self._contact_lookup()
+        touch_depth = np.full(len(cap_adr), -np.inf)  # deepest press of each cap while touched
+        touch_part = np.full(len(cap_adr), -1)
+        touch_point = np.full((len(cap_adr), 3), np.nan)
+        tip_geom = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_GEOM, TIP_GEOM)
+
+        def touch():
+            """Record the finger part touching each cap when that cap is deeper than before."""
+            g1, g2 = data.contact.geom1, data.contact.geom2
+            for k in np.flatnonzero((cap_of[g1] >= 0) & (part_of[g2] >= 0) | (cap_of[g2] >= 0) & (part_of[g1] >= 0)):
+                cap, finger = (cap_of[g1[k]], g2[k]) if cap_of[g1[k]] >= 0 else (cap_of[g2[k]], g1[k])
+                depth = -data.qpos[cap_adr[cap]]
+                if depth > touch_depth[cap]:
+                    point = data.contact.pos[k].copy()
+                    part = part_of[finger]
+                    if finger == tip_geom:
+                        offset = point - data.geom_xpos[tip_geom]
+                        along = data.geom_xmat[tip_geom].reshape(3, 3)[:, 0] @ offset
+                        angle = np.arccos(np.clip(along / max(np.linalg.norm(offset), 1e-12), -1.0, 1.0))
+                        part = CONTACT_PARTS.index("tip" if angle <= TIP_HALF_ANGLE_RAD else "pad")
+                    touch_depth[cap], touch_part[cap], touch_point[cap] = depth, part, point
 
         def run(n_steps, first, targets=None):
             for k in range(n_steps):
@@ -233,6 +346,9 @@ class PushController:
                 mujoco.mj_step(model, data)
                 i = first + k
                 caps[i] = data.qpos[cap_adr]
+                tips[i] = geom_xpos[marker]
+                if data.ncon:
+                    touch()
                 speed[i] = np.abs(data.qvel[dof_adr]).sum()
                 progress[i] = (site_xpos[site] - start_tip) @ axis
                 if progress[i] > deepest["progress"] + DEEPEST_RESOLUTION_M:
@@ -255,7 +371,7 @@ class PushController:
         phase_steps["hold"] = step
         step = run(n_hold, step)
         phase_steps["retract"] = step
-        retract = self._level_targets(waist, r0 + held * (1.0 - np.arange(1, n_retract + 1) / n_retract), z0)
+        retract = self._targets(waist, r0 + held * (1.0 - np.arange(1, n_retract + 1) / n_retract), z0, pitch)
         step = run(n_retract, step, retract)
         phase_steps["release"] = step
         step = run(n_release, step)
@@ -264,4 +380,11 @@ class PushController:
         caps, speed = -caps[:step], speed[:step]
         thresholds = world.thresholds_m()
         ringing = caps >= thresholds[None, :] if len(cap_adr) else np.zeros((step, 0), bool)
-        return PushTrace(dt, caps, ringing, speed, deepest["qpos"], deepest["tip"], deepest["step"], phase_steps)
+        trace = PushTrace(dt, caps, ringing, speed, deepest["qpos"], deepest["tip"], deepest["step"], phase_steps,
+                          tips[:step])
+        touched = trace.pressed_button if trace.buzzer_true else \
+            (int(np.argmax(touch_depth)) if np.isfinite(touch_depth).any() else -1)
+        if touched >= 0 and touch_part[touched] >= 0:
+            trace.contact_part = CONTACT_PARTS[touch_part[touched]]
+            trace.contact_point_m = touch_point[touched]
+        return trace
