@@ -136,10 +136,11 @@ def record_babbling(duration_s: float = 60.0, fps: float = 30.0, seed: int = 0, 
         Show a rich progress bar.
     min_gap_s, max_gap_s : float
         The robot's babbling schedule (see :func:`thomas.sim.babbling.draw_command_times`).
-    babbling : {"all", "subset", "single"}
+    babbling : {"all", "subset", "single", "active"}
         Which joints a command sets (:data:`thomas.sim.babbling.BABBLING_DESIGNS`): all five
         (default, the recordings of earlier versions), each with probability
-        :data:`~thomas.sim.babbling.SUBSET_JOINT_PROBABILITY`, or one picked uniformly.
+        :data:`~thomas.sim.babbling.SUBSET_JOINT_PROBABILITY`, or one picked uniformly; ``"active"``:
+        one, picked from the robot's evidence so far (:class:`thomas.sim.active_babbling.ActiveBabbler`).
     frame_hook : callable, optional
         With image tracking, called every frame as ``frame_hook(t_s, image, rendered, env)``
         (``env`` unwrapped), e.g. a :class:`thomas.experiments.babbling_video.VideoTruthRecorder`.
@@ -175,9 +176,16 @@ def record_babbling(duration_s: float = 60.0, fps: float = 30.0, seed: int = 0, 
     tracker = ColourMarkerTracker([(m.name, m.rgb) for m in markers]) if tracking == "image" else None
     schedule_seq, target_seq, env_seq = np.random.SeedSequence(seed).spawn(3)
     robot_start = 0.5 * (low + high)
-    babbler = Babbler(draw_command_times(duration_s, np.random.default_rng(schedule_seq), min_gap_s=min_gap_s,
-                                         max_gap_s=max_gap_s),
-                      low, high, np.random.default_rng(target_seq), robot_start, babbling=babbling, joints=joints)
+    command_times = draw_command_times(duration_s, np.random.default_rng(schedule_seq), min_gap_s=min_gap_s,
+                                       max_gap_s=max_gap_s)
+    if babbling == "active":  # the robot picks each joint from its own evidence (thomas.sim.active_babbling)
+        from thomas.sim.active_babbling import ActiveBabbler
+
+        babbler = ActiveBabbler(command_times, low, high, np.random.default_rng(target_seq), robot_start,
+                                policy_rng=np.random.default_rng(target_seq.spawn(1)[0]), joints=joints)
+    else:
+        babbler = Babbler(command_times, low, high, np.random.default_rng(target_seq), robot_start,
+                          babbling=babbling, joints=joints)
     action = world_env.action_for_targets(robot_start)
 
     command_rows: list[tuple[float, str, float]] = []
@@ -221,6 +229,7 @@ def record_babbling(duration_s: float = 60.0, fps: float = 30.0, seed: int = 0, 
             else:
                 pixels = obs["markers_px"]
                 detections = [(names[k], pixels[k, 0], pixels[k, 1]) for k in np.flatnonzero(obs["visible"])]
+            babbler.observe(t_frame, {name: (x, y) for name, x, y in detections})
             for name, x, y in detections:
                 track_rows.append((t_frame, name, float(x), float(y)))
                 if recorder is not None:

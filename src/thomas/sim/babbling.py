@@ -125,23 +125,32 @@ class Babbler:
         issued = []
         while self.next_index < len(self.command_times) and self.command_times[self.next_index] <= t_s:
             t_command = float(self.command_times[self.next_index])
-            drawn = self.rng.uniform(self.low, self.high)
-            n = len(self.joints)
-            if self.babbling == "single":
-                chosen = np.zeros(n, dtype=bool)
-                chosen[self.rng.integers(n)] = True
-            elif self.babbling == "subset":
-                chosen = self.rng.random(n) < self.joint_probability
-                if not chosen.any():
-                    chosen[self.rng.integers(n)] = True
-            else:
-                chosen = np.ones(n, dtype=bool)
-            goal = np.where(chosen, drawn, self.move.goal)
+            chosen, goal = self.next_command(t_command)
             self.move = MinJerkMove(self.move(t_command), goal, t_command)
             issued.extend((t_command, joint, float(target))
                           for joint, target, set_ in zip(self.joints, goal, chosen) if set_)
             self.next_index += 1
         return issued
+
+    def next_command(self, t_command: float) -> tuple[np.ndarray, np.ndarray]:
+        """The command at ``t_command`` (s): which joints it sets, shape (n_joints,) bool (the design's
+        rule), and the new goal, shape (n_joints,) rad (uniform targets for those, the others kept)."""
+        drawn = self.rng.uniform(self.low, self.high)
+        n = len(self.joints)
+        if self.babbling == "single":
+            chosen = np.zeros(n, dtype=bool)
+            chosen[self.rng.integers(n)] = True
+        elif self.babbling == "subset":
+            chosen = self.rng.random(n) < self.joint_probability
+            if not chosen.any():
+                chosen[self.rng.integers(n)] = True
+        else:
+            chosen = np.ones(n, dtype=bool)
+        return chosen, np.where(chosen, drawn, self.move.goal)
+
+    def observe(self, t_s: float, detections: dict[str, tuple[float, float]]) -> None:
+        """One frame's detections (feature -> (x, y) pixels) at ``t_s`` (s); random babbling ignores them
+        (:class:`thomas.sim.active_babbling.ActiveBabbler` learns from them)."""
 
     def reference(self, t_s: float) -> np.ndarray:
         """Servo reference (rad) at time ``t_s``."""
