@@ -64,3 +64,19 @@ def test_one_class_seen_so_far_still_predicts_both_columns():
     proba = model.predict_proba(X)
     assert proba.shape == (10, 2)
     assert proba[:, 0].mean() > 0.5
+
+
+def test_observe_standardises_with_the_whole_view_and_labels_leave_it_alone():
+    X, y = _energy_like_problem(120, seed=6)
+    view, labelled = X, slice(0, 15)
+    model = VisualModel(random_state=0).observe(view)
+    for _ in range(3):
+        model.partial_fit(X[labelled], y[labelled], classes=[0, 1])
+    log_view = np.log1p(view)
+    np.testing.assert_allclose(model.scaler_.mean_, log_view.mean(axis=0), rtol=1e-10)
+    np.testing.assert_allclose(model.scaler_.var_, log_view.var(axis=0), rtol=1e-8)
+    unobserved = VisualModel(random_state=0).partial_fit(X[labelled], y[labelled], classes=[0, 1])
+    np.testing.assert_allclose(unobserved.scaler_.mean_, log_view[labelled].mean(axis=0), rtol=1e-10)
+    assert "observed_" not in VisualModel(random_state=0).observe(view).fit(X, y).__dict__
+    with pytest.raises(ValueError, match="features"):
+        model.observe(X[:, :10])

@@ -114,17 +114,42 @@ class VisualModel(ClassifierMixin, BaseEstimator):
         self
         """
         first_call = _check_partial_fit_first_call(self, classes)
-        X, y = validate_data(self, X, y, reset=first_call, dtype=np.float64)
+        observed = getattr(self, "observed_", False)
+        X, y = validate_data(self, X, y, reset=first_call and not observed, dtype=np.float64)
         if first_call:
-            self.scaler_ = StandardScaler()
+            if not observed:
+                self.scaler_ = StandardScaler()
             self.classifier_ = self._new_classifier()
         unknown = np.setdiff1d(np.unique(y), self.classes_)
         if unknown.size:
             raise ValueError(f"labels {unknown.tolist()} are not in classes {self.classes_.tolist()}")
         X = self._transformed(X)
-        self.scaler_.partial_fit(X)
+        if not observed:
+            self.scaler_.partial_fit(X)
         self.classifier_.partial_fit(self.scaler_.transform(X), y, classes=self.classes_)
         self.n_iter_ = getattr(self, "n_iter_", 0) + 1
+        return self
+
+    def observe(self, X):
+        """Standardise with the statistics of unlabelled patches: every patch the camera shows.
+
+        Updates the running mean and variance with ``X`` (labels are not needed); once a model
+        has observed, :meth:`partial_fit` no longer updates them from the labelled patches, so
+        the scale is that of the whole view, not of the few patches pressed so far.
+
+        Parameters
+        ----------
+        X : array-like of shape (n_samples, n_features)
+
+        Returns
+        -------
+        self
+        """
+        X = validate_data(self, X, reset=not getattr(self, "observed_", False), dtype=np.float64)
+        if not getattr(self, "observed_", False):
+            self.scaler_ = StandardScaler()
+        self.scaler_.partial_fit(self._transformed(X))
+        self.observed_ = True
         return self
 
     def fit(self, X, y):
@@ -140,7 +165,7 @@ class VisualModel(ClassifierMixin, BaseEstimator):
         self
         """
         X, y = validate_data(self, X, y, reset=True, dtype=np.float64)
-        for name in ("classes_", "scaler_", "classifier_", "n_iter_"):
+        for name in ("classes_", "scaler_", "classifier_", "n_iter_", "observed_"):
             self.__dict__.pop(name, None)
         classes = np.unique(y)
         self.partial_fit(X, y, classes=classes)
