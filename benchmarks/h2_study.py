@@ -166,12 +166,39 @@ def analyse_over_s(runs: Path, out: Path, seed: int = 0) -> pd.DataFrame:
                                                    "i_m_v_reachable_bits"]].median().reset_index())
     write_csv_atomic(curves, out / "median_curves.csv")
     wall = results.groupby(["strategy", "seed"]).wall_s.first()
+    (out / "report.md").write_text(report_over_s(results, summary, table, wall) + "\n")
     with pd.option_context("display.width", 220, "display.max_columns", 30):
         print("runs per strategy:", results.groupby("strategy").seed.nunique().to_dict(),
               f"median wall {wall.median():.0f} s")
         print(summary.to_string())
         print(table.to_string())
     return table
+
+
+def report_over_s(results: pd.DataFrame, summary: pd.DataFrame, table: pd.DataFrame, wall) -> str:
+    """Markdown tables of the second study: half-change times and lags per strategy."""
+    seeds = results.groupby("strategy").seed.agg(lambda v: sorted(set(v)))
+    lines = ["# H2 revisited with the measures over S", "",
+             *(f"- {strategy}: {len(v)} runs (seeds {v[0]}-{v[-1]})" for strategy, v in seeds.items()),
+             f"- median wall time per run {wall.median():.0f} s", "",
+             "Half-change time (push) per measure: runs with a change, median [IQR]", "",
+             "| strategy | measure | runs with a change | median | IQR |", "|---|---|---|---|---|"]
+    for row in summary.itertuples():
+        lines.append(f"| {row.strategy} | {row.metric} | {row.with_change}/{row.runs} | {row.median:.1f} | "
+                     f"{row.q25:.1f}-{row.q75:.1f} |")
+    lines += ["", "Lag = t50(success) - t50(representation) (pushes; > 0: the representation changes "
+              "first): median [bootstrap 95 % CI], Wilcoxon p, Spearman rho (p)", "",
+              "| strategy | representation | runs with both | median lag | 95 % CI | Wilcoxon p | Spearman rho (p) |",
+              "|---|---|---|---|---|---|---|"]
+    for row in table.itertuples():
+        if row.median_lag is None or not np.isfinite(row.median_lag):
+            lines.append(f"| {row.strategy} | {row.first} | {row.n_both} | -- | -- | -- | -- |")
+            continue
+        low, high = row.lag_ci
+        lines.append(f"| {row.strategy} | {row.first} | {row.n_both} | {row.median_lag:+.1f} | "
+                     f"[{low:+.1f}, {high:+.1f}] | {row.wilcoxon_p:.2g} | {row.spearman_rho:+.2f} "
+                     f"({row.spearman_p:.2g}) |")
+    return "\n".join(lines)
 
 
 def run_sweep_from_spec(runs: Path, workers: int) -> None:
