@@ -200,7 +200,7 @@ def test_concentration_tail_bad_arguments():
         concentration_tail(10, 0.1, statistic="variance")
     with pytest.raises(ValueError, match="epsilon"):
         concentration_tail(10, -0.1)
-    with pytest.raises(ValueError, match="n must be an integer"):
+    with pytest.raises(ValueError, match="n: must be an integer >= 1"):
         concentration_tail(0, 0.1)
 
 
@@ -263,7 +263,7 @@ def test_bound_arguments_are_checked():
         n_for_p_star(0.0, 0.05)
     with pytest.raises(ValueError, match="alpha"):
         min_certifiable_mi(100, 1.5)
-    with pytest.raises(ValueError, match="n_y must be an integer"):
+    with pytest.raises(ValueError, match="n_y: must be an integer >= 1"):
         p_star(100, 0.1, n_y=0)
     with pytest.raises(ValueError, match="probability vector"):
         miller_madow_bias_bound(10, 2, p=[0.5, 0.6])

@@ -99,3 +99,40 @@ def test_holm_controls_the_family_wise_error_under_strong_dependence():
     any_by = np.mean([benjamini_yekutieli(row, 0.05)[0].any() for row in p])
     upper = binom.ppf(0.995, simulations, 0.05) / simulations
     assert any_holm <= upper and any_by <= upper
+
+
+def step_up_adjusted_by_definition(p, harmonic=False):
+    """q_i = min over the ranks j >= rank(i) of c m p_(j) / j, clipped to 1 (plain loops)."""
+    m = len(p)
+    c = sum(1.0 / i for i in range(1, m + 1)) if harmonic else 1.0
+    order = sorted(range(m), key=lambda i: p[i])
+    q = [0.0] * m
+    for rank, index in enumerate(order, start=1):
+        q[index] = min(1.0, min(c * m * p[order[j - 1]] / j for j in range(rank, m + 1)))
+    return q
+
+
+@pytest.mark.parametrize("seed", range(4))
+def test_fdr_adjusted_values_are_scipys_and_the_definition(seed):
+    """BH and BY are scipy.stats.false_discovery_control, on continuous p-values and on the tied
+    grid (k + 1) / (n + 1) of resampling p-values; both match the definition coded as loops."""
+    from scipy.stats import false_discovery_control
+
+    rng = np.random.default_rng(seed)
+    m = int(rng.integers(2, 40))
+    continuous = np.where(rng.random(m) < 0.3, rng.random(m) * 0.01, rng.random(m))
+    tied = (rng.integers(0, 20, size=m) + 1) / 200.0
+    for p in (continuous, tied):
+        for procedure, method, harmonic in ((benjamini_hochberg, "bh", False),
+                                            (benjamini_yekutieli, "by", True)):
+            reject, adjusted = procedure(p, 0.05)
+            np.testing.assert_array_equal(adjusted, false_discovery_control(p, method=method))
+            np.testing.assert_allclose(adjusted, step_up_adjusted_by_definition(p.tolist(), harmonic),
+                                       rtol=1e-12)
+            assert reject.tolist() == step_up_by_definition(p.tolist(), 0.05, harmonic=harmonic)
+
+
+def test_empty_p_values_give_empty_results():
+    for name in available_corrections():
+        reject, adjusted = correct([], name, 0.05)
+        assert reject.shape == adjusted.shape == (0,) and reject.dtype == bool

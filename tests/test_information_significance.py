@@ -300,7 +300,7 @@ def test_bad_arguments():
         circular_shift_test(x, y, min_shift=6)
     with pytest.raises(ValueError, match="same length"):
         circular_shift_mi(x, y[:-1])
-    with pytest.raises(ValueError, match="positive integer"):
+    with pytest.raises(ValueError, match="n_permutations: must be an integer >= 1, got 0"):
         iid_permutation_test(x, y, n_permutations=0)
     with pytest.raises(ValueError, match="re-drawn schedule 0"):
         schedule_redraw_test(lambda s: s, lambda rng: float("nan"), n_redraws=3, observed=1.0)
@@ -494,7 +494,7 @@ def test_schedule_redraw_null_is_exact_at_every_look_of_a_stream():
 
 
 def test_schedule_redraw_null_bad_input():
-    with pytest.raises(ValueError, match="n_redraws must be a positive integer"):
+    with pytest.raises(ValueError, match="n_redraws: must be an integer >= 1, got 0"):
         ScheduleRedrawNull(lambda g: 0.0, n_redraws=0)
     with pytest.raises(ValueError, match="redraw must be a callable"):
         ScheduleRedrawNull(3)
@@ -553,3 +553,27 @@ def test_declustered_quantile_outside_the_unit_interval_is_refused():
 
     with pytest.raises(InputError, match="quantile must be in"):
         declustered_p_values(np.array([1.0]), np.zeros((1, 5)), quantile=0.0)
+
+
+def test_the_null_window_is_the_shifts_min_shift_to_n_minus_min_shift():
+    from thomas.information.significance import min_shift_for, shift_null
+
+    shifts = np.arange(20.0)[None, :] + np.array([[0.0], [100.0]])  # value = shift (+ 100 per row)
+    np.testing.assert_array_equal(shift_null(shifts, 3)[0], [s for s in range(20) if 3 <= s <= 17])
+    np.testing.assert_array_equal(shift_null(shifts, 3)[1], [100.0 + s for s in range(3, 18)])
+    assert min_shift_for(20) == 1 and min_shift_for(200) == 10 and min_shift_for(20, 10) == 10
+    with pytest.raises(InputError, match="leaves no shifts"):
+        min_shift_for(20, 11)
+    with pytest.raises(InputError, match="min_shift: must be an integer >= 1, got 0"):
+        min_shift_for(20, 0)
+
+
+def test_seconds_become_frames_by_one_rule():
+    from thomas.information.significance import min_shift_from_seconds
+
+    times = np.arange(301) / 30.0  # 301 frames at 30 Hz: 10 s
+    assert min_shift_from_seconds(times, 4.0) == 120  # ceil(4 s x 30 Hz)
+    assert min_shift_from_seconds(times, 0.01) == 1  # ceil(0.3)
+    assert min_shift_from_seconds(times, 0.1, fraction=0.05) == 15  # floor(0.05 x 301) beats ceil(3)
+    assert min_shift_from_seconds(np.zeros(5), 4.0) == 1  # no time elapsed: no rate
+    assert min_shift_from_seconds(np.array([0.0]), 4.0) == 1

@@ -41,6 +41,9 @@ from thomas.errors import (
     one_line,
 )
 
+__all__ = ["app", "main", "reports_input_errors"]
+
+
 class _OneLineErrors(TyperGroup):
     """The app's command group: a usage error -- a value of the wrong type (``--alpha abc``), an
     unknown option, a missing argument -- is one ``error:`` line naming the option and exit 2, as

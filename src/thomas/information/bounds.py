@@ -46,6 +46,7 @@ from scipy.special import rel_entr
 
 from thomas.errors import InputError
 from thomas.information.entropy import _check_base, validate_counts
+from thomas.params import Integer, check
 
 __all__ = [
     "plugin_error_decomposition",
@@ -70,13 +71,6 @@ MI_DIFFERENCE_FACTOR = 2.0
 
 _N_SEARCH_START = 3  # p* is non-increasing in n from here on (N c_N^2 decreases for N > e)
 _N_SEARCH_LIMIT = 2**62
-
-
-def _positive_int(value, name: str, minimum: int = 1) -> int:
-    is_number = isinstance(value, (int, float, np.integer, np.floating)) and not isinstance(value, bool)
-    if not is_number or not math.isfinite(value) or int(value) != value or value < minimum:
-        raise InputError(f"{name} must be an integer >= {minimum}, got {value!r}")
-    return int(value)
 
 
 def _probabilities(p, bins: int) -> np.ndarray:
@@ -153,8 +147,8 @@ def expected_chi_square(n, m):
     Each ``N p̂_i`` is binomial(N, p_i), so ``E[(p̂_i - p_i)²] / p_i = (1 - p_i) / N``; summing over
     the ``m`` bins gives ``(m - 1) / N`` exactly (not only asymptotically).
     """
-    n = _positive_int(n, "n")
-    m = _positive_int(m, "m")
+    n = check("n", n, Integer(1))
+    m = check("m", m, Integer(1))
     return (m - 1) / n
 
 
@@ -179,8 +173,8 @@ def mle_bias_bound(n, m, base: float = 2.0) -> tuple[float, float]:
     (lower, upper) : tuple of float
         Bounds on the bias ``E[Ĥ] - H`` in units of ``base``; ``upper`` is 0.
     """
-    n = _positive_int(n, "n")
-    m = _positive_int(m, "m")
+    n = check("n", n, Integer(1))
+    m = check("m", m, Integer(1))
     return -math.log1p((m - 1) / n) / math.log(_check_base(base)), 0.0
 
 
@@ -195,9 +189,9 @@ def mi_bias_bound(n, n_x, n_y, base: float = 2.0) -> tuple[float, float]:
     (lower, upper) : tuple of float
         In units of ``base``. Under independence ``I = 0`` and ``E[Î] <= upper``.
     """
-    n = _positive_int(n, "n")
-    n_x = _positive_int(n_x, "n_x")
-    n_y = _positive_int(n_y, "n_y")
+    n = check("n", n, Integer(1))
+    n_x = check("n_x", n_x, Integer(1))
+    n_y = check("n_y", n_y, Integer(1))
     scale = math.log(_check_base(base))
     lower = -(math.log1p((n_x - 1) / n) + math.log1p((n_y - 1) / n))
     return lower / scale, math.log1p((n_x * n_y - 1) / n) / scale
@@ -239,8 +233,8 @@ def miller_madow_bias_bound(n, m, p=None, base: float = 2.0) -> tuple[float, flo
     (lower, upper) : tuple of float
         Bounds on ``E[Ĥ_MM] - H`` in units of ``base``.
     """
-    n = _positive_int(n, "n")
-    m = _positive_int(m, "m")
+    n = check("n", n, Integer(1))
+    m = check("m", m, Integer(1))
     scale = math.log(_check_base(base))
     mle_lower = -math.log1p((m - 1) / n)
     if p is None:
@@ -259,7 +253,7 @@ def miller_madow_asymptotic_bias(p, n, base: float = 2.0) -> float:
     ``p_i > 0``; the second term is the expected number of unseen bins, which vanishes
     exponentially. Valid only when ``N p_min >> 1``.
     """
-    n = _positive_int(n, "n")
+    n = check("n", n, Integer(1))
     p = np.asarray(p, dtype=float)
     p = _probabilities(p, p.size)
     p = p[p > 0]
@@ -286,7 +280,7 @@ def entropy_difference_bound(n, base: float = 2.0) -> float:
     float
         ``c_N`` in units of ``base``.
     """
-    n = _positive_int(n, "n")
+    n = check("n", n, Integer(1))
     if n == 1:
         return 0.0
     value = (math.log(n) + (n - 1) * math.log1p(1.0 / (n - 1))) / n  # no cancellation at large N
@@ -349,7 +343,7 @@ def concentration_tail(n, epsilon, base: float = 2.0, statistic: str = "entropy"
     float or numpy.ndarray
         The bound, capped at 1.
     """
-    n = _positive_int(n, "n")
+    n = check("n", n, Integer(1))
     try:
         factor = _DIFFERENCE_FACTORS[statistic]
     except KeyError:
@@ -430,9 +424,9 @@ def p_star(n, a, n_x: int = 2, n_y: int = 2, base: float = 2.0, form: str = "cor
     """
     if form not in P_STAR_FORMS:
         raise InputError(f"unknown p* form {form!r}; valid: {', '.join(P_STAR_FORMS)}")
-    n = _positive_int(n, "n")
-    n_x = _positive_int(n_x, "n_x")
-    n_y = _positive_int(n_y, "n_y")
+    n = check("n", n, Integer(1))
+    n_x = check("n_x", n_x, Integer(1))
+    n_y = check("n_y", n_y, Integer(1))
     a_nats = np.asarray(a, dtype=float) * math.log(_check_base(base))
     if np.any(~np.isfinite(a_nats)):
         raise InputError(f"a must be finite, got {a!r}")
@@ -469,8 +463,8 @@ def n_for_p_star(a, alpha, n_x: int = 2, n_y: int = 2, base: float = 2.0) -> int
         raise InputError(f"a must be a positive MI, got {a!r}")
     if not 0.0 < alpha < 1.0:
         raise InputError(f"alpha must be in (0, 1), got {alpha!r}")
-    n_x = _positive_int(n_x, "n_x")
-    n_y = _positive_int(n_y, "n_y")
+    n_x = check("n_x", n_x, Integer(1))
+    n_y = check("n_y", n_y, Integer(1))
     a_nats = float(a) * math.log(_check_base(base))
 
     def certified(n: int) -> bool:
@@ -505,11 +499,11 @@ def min_certifiable_mi(n, alpha, n_x: int = 2, n_y: int = 2, base: float = 2.0) 
     float
         The threshold in units of ``base``.
     """
-    n = _positive_int(n, "n")
+    n = check("n", n, Integer(1))
     if not 0.0 < alpha < 1.0:
         raise InputError(f"alpha must be in (0, 1), got {alpha!r}")
-    n_x = _positive_int(n_x, "n_x")
-    n_y = _positive_int(n_y, "n_y")
+    n_x = check("n_x", n_x, Integer(1))
+    n_y = check("n_y", n_y, Integer(1))
     bias = math.log1p((n_x * n_y - 1) / n)
     c = mi_difference_bound(n, base=math.e)
     threshold = bias + c * math.sqrt(n * math.log(1.0 / alpha) / 2.0)

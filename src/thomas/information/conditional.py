@@ -63,11 +63,12 @@ from thomas.information.mutual_information import (
 from thomas.information.significance import (
     DEFAULT_CLUSTER_QUANTILE,
     ScheduleRedrawNull,
-    _default_min_shift,
     circular_shift_mi,
     correct,
     declustered_p_values,
+    min_shift_for,
     resampling_p_values,
+    shift_null,
 )
 
 __all__ = [
@@ -550,7 +551,7 @@ def _scalar(value):
 def _circular_shift_te(embedding: _Embedding, min_shift, base) -> tuple[np.ndarray, np.ndarray]:
     """Observed TE (S, F) and the null at the allowed shifts (S, F, n)."""
     size = embedding.joint.shape[1]
-    min_shift = _default_min_shift(size, min_shift)
+    min_shift = min_shift_for(size, min_shift)
     n_sources, n_targets = embedding.source.shape[0], embedding.joint.shape[0]
     shifted = np.empty((n_sources, n_targets, size))
     for s in range(n_sources):
@@ -565,4 +566,4 @@ def _circular_shift_te(embedding: _Embedding, min_shift, base) -> tuple[np.ndarr
         for s in range(n_sources):
             empty = ~(embedding.target_valid & embedding.source_valid[s][None, :]).any(axis=1)
             observed[s, empty] = np.nan
-    return observed, shifted[..., min_shift : size - min_shift + 1]
+    return observed, shift_null(shifted, min_shift)
