@@ -188,6 +188,17 @@ def test_clean_mask_drops_isolated_regions_and_fills_holes():
     assert cleaned[3, 3] and not cleaned[0, 6] and cleaned[1:6, 1:6].all() and cleaned.sum() == 25
 
 
+@pytest.mark.parametrize("patch", [1, 5, 16, 20])
+def test_changed_pixels_per_region_equal_block_sums(patch):
+    """The slice-wise region counts = a plain block sum, including patches of more than 255 pixels."""
+    rng = np.random.default_rng(patch)
+    stream = RegionMotion(patch_px=patch).stream(30.0, 4 * patch - 1, 5 * patch - 1)  # a 3 x 4 grid and a remainder
+    changed = rng.random((3 * patch, 4 * patch)) < 0.7
+    changed[:patch, :patch] = True  # one region entirely changed: patch**2 pixels
+    expected = changed.reshape(3, patch, 4, patch).sum(axis=(1, 3))
+    np.testing.assert_array_equal(stream._region_counts(changed), expected)
+
+
 @pytest.mark.parametrize("options", [dict(patch_px=0), dict(pixel_threshold=0), dict(changed_fraction=1.5),
                                      dict(window_s=-1)])
 def test_bad_motion_options(options):

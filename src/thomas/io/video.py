@@ -42,6 +42,8 @@ from thomas.errors import InputError, MissingExtraError
 VIDEO_SUFFIXES = (".mp4", ".mkv", ".avi", ".mov", ".webm")
 #: A video may end this many frames before its stated duration without being called truncated.
 MISSING_FRAMES_TOLERANCE = 2
+#: Bytes the decoder may write ahead of the reader (Linux's default limit for a pipe, 1 MiB).
+PIPE_BYTES = 1 << 20
 #: Frames whose intervals give an MCAP / bag topic's frame rate.
 RATE_PROBE_FRAMES = 50
 #: Image message types read from MCAP and bags.
@@ -176,28 +178,65 @@ class VideoFile(FrameSource):
         """Frames the stated duration implies (0 if the container states none)."""
         return int(round(self.duration_s * self.info.fps))
 
+    def _decode_command(self) -> list[str]:
+        """The ffmpeg command that writes the frames as raw grey bytes to stdout."""
+        import imageio_ffmpeg
+
+        command = [imageio_ffmpeg.get_ffmpeg_exe(), "-nostdin", "-loglevel", "error", "-xerror",
+                   "-err_detect", "explode", "-i", str(self.path)]
+        if self.downscale > 1:
+            command += ["-vf", f"scale=iw/{self.downscale}:ih/{self.downscale}:flags=area"]
+        return command + ["-pix_fmt", "gray", "-f", "rawvideo", "-"]
+
     def __iter__(self) -> Iterator[tuple[float, np.ndarray]]:
-        generator, _ = self._open()
+        """Decode in an ffmpeg process that writes up to :data:`PIPE_BYTES` ahead of the reader.
+
+        With the pipe's default 64 KiB, ffmpeg could run less than a frame ahead, and decoding and
+        analysis would take turns; with a larger pipe they overlap on two cores.
+        """
+        import subprocess
+        import tempfile
+
         shape = (self.info.height, self.info.width)
         size = shape[0] * shape[1]
         count = 0
-        try:
-            for data in generator:
-                if len(data) != size:
-                    raise InputError(f"frame {count}: {len(data)} bytes, expected {size} (corrupt data)",
-                                     path=self.path)
-                yield count / self.info.fps, np.frombuffer(data, dtype=np.uint8).reshape(shape)
-                count += 1
-        except (OSError, RuntimeError) as error:
-            raise InputError(f"decoding failed at frame {count} ({type(error).__name__}: {error})",
-                             path=self.path) from None
-        finally:
-            generator.close()
+        with tempfile.TemporaryFile() as errors:
+            process = subprocess.Popen(self._decode_command(), stdin=subprocess.DEVNULL,
+                                       stdout=subprocess.PIPE, stderr=errors)
+            _enlarge_pipe(process.stdout)
+            try:
+                while True:
+                    data = process.stdout.read(size)
+                    if not data:
+                        break
+                    if len(data) != size:
+                        raise InputError(f"frame {count}: {len(data)} bytes, expected {size} (corrupt data)",
+                                         path=self.path)
+                    yield count / self.info.fps, np.frombuffer(data, dtype=np.uint8).reshape(shape)
+                    count += 1
+            finally:
+                process.stdout.close()
+                if process.poll() is None:
+                    process.kill()
+                process.wait()
+            errors.seek(0)
+            reason = [line.strip() for line in errors.read().decode(errors="replace").splitlines() if line.strip()]
+        why = f": {reason[-1]}" if reason else ""
         if count == 0:
-            raise InputError("the video has no decodable frame", path=self.path)
+            raise InputError(f"the video has no decodable frame{why}", path=self.path)
         if self.expected_frames and count < self.expected_frames - MISSING_FRAMES_TOLERANCE:
             raise InputError(f"decoding stopped at frame {count} of {self.expected_frames} (corrupt or "
-                             "truncated video)", path=self.path)
+                             f"truncated video{why})", path=self.path)
+
+
+def _enlarge_pipe(pipe) -> None:
+    """Give ``pipe`` :data:`PIPE_BYTES` of buffer where the system allows it (Linux); else leave it."""
+    try:
+        import fcntl
+
+        fcntl.fcntl(pipe.fileno(), fcntl.F_SETPIPE_SZ, PIPE_BYTES)
+    except (ImportError, AttributeError, OSError):
+        pass
 
 
 # --- image messages -----------------------------------------------------------------------------

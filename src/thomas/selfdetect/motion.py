@@ -118,6 +118,7 @@ class RegionMotionStream:
         patch = motion.patch_px
         self._crop = (self.shape[0] * patch, self.shape[1] * patch)
         self._min_changed = int(np.ceil(motion.changed_fraction * patch * patch))
+        self._count_dtype = np.uint8 if patch * patch <= np.iinfo(np.uint8).max else np.int32
         self._ring = np.zeros((self.lag + 1, *self._crop), dtype=np.float32)
         self._reference_gain = None
         self.n_frames = 0
@@ -169,7 +170,21 @@ class RegionMotionStream:
                 self.threshold = max(float(self.motion.pixel_threshold), self.motion.noise_multiplier * noise)
                 self._noise_levels = []
             return None
-        changed = difference > self.threshold
+        return np.flatnonzero(self._region_counts(difference > self.threshold) >= self._min_changed)
+
+    def _region_counts(self, changed: np.ndarray) -> np.ndarray:
+        """(rows, columns) changed pixels per region of a (crop height, crop width) bool image.
+
+        Sums the ``patch_px`` rows, then the ``patch_px`` columns, of each region as whole
+        slices (numpy's reduction over the two strided axes at once is ~10x slower).
+        """
         patch = self.motion.patch_px
-        counts = changed.reshape(self.shape[0], patch, self.shape[1], patch).sum(axis=(1, 3), dtype=np.int32)
-        return np.flatnonzero(counts >= self._min_changed)
+        rows = changed.view(np.uint8).reshape(self.shape[0], patch, self._crop[1])
+        counts = rows[:, 0].astype(self._count_dtype)
+        for i in range(1, patch):
+            counts += rows[:, i]
+        columns = counts.reshape(self.shape[0], self.shape[1], patch)
+        counts = columns[..., 0].copy()
+        for j in range(1, patch):
+            counts += columns[..., j]
+        return counts

@@ -264,7 +264,8 @@ class RegionSelfDetector:
         n_bins = self.binning.n_bins
         self._history = int(self.shifts_frames_.max()) + 1
         self._delay_ring = np.full(self._history, -1, dtype=np.int64)
-        self._moved_ring: list[np.ndarray | None] = [None] * self._history
+        self._moved_ring: list[np.ndarray | None] = [None] * self._history  # row offsets of M_t = 1
+        self._row_stride = self._n_tables * n_bins
         self._total = np.zeros((self._n_tables, n_bins), dtype=np.int64)
         self._moved = np.zeros((INITIAL_ROWS, self._n_tables, n_bins), dtype=np.int32)
         n_regions = self._motion.n_regions
@@ -309,18 +310,16 @@ class RegionSelfDetector:
         code = int(self.binning.bin(np.array([delay]))[0]) if np.isfinite(delay) else -1
         slot = self._frame % self._history
         self._delay_ring[slot] = code
-        self._moved_ring[slot] = changed
+        offsets = None
         if changed is not None:
             now = np.zeros(self._onsets.size, dtype=bool)
             now[changed] = True
             self._onsets += now & ~self._previous
             self._previous = now
-            self._count_pairs(self._rows(changed), self._frame, code,
-                              self._delay_codes(self._frame - self.shifts_frames_), d_earlier=True)
+            offsets = self._rows(changed) * self._row_stride
+        self._moved_ring[slot] = offsets
+        self._count_pairs(offsets, code)
         self._frame += 1
-        settled = self._frame - 1 - int(self.shifts_frames_.max())
-        if settled >= 0:
-            self._count_m_earlier(settled, self._moved, self._total, last_frame=self._frame - 1)
 
     def _rows(self, regions: np.ndarray) -> np.ndarray:
         new = regions[self._row_of[regions] < 0]
@@ -335,55 +334,45 @@ class RegionSelfDetector:
             self._n_rows = needed
         return self._row_of[regions]
 
-    def _delay_codes(self, frames: np.ndarray) -> np.ndarray:
-        """D codes of the given frames (-1 where undefined or outside the kept history)."""
-        inside = (frames >= 0) & (frames > self._frame - self._history) & (frames <= self._frame)
-        return np.where(inside, self._delay_ring[frames % self._history], -1)
+    def _count_pairs(self, offsets: np.ndarray | None, code: int) -> None:
+        """Add every pair whose later frame is the current one (t = ``self._frame``).
 
-    def _count_pairs(self, rows, frame, code, codes, *, d_earlier, moved=None, total=None) -> None:
-        """Add the pairs of one frame's M: with its own D (``code``) and with the shifted D ``codes``."""
-        moved = self._moved if moved is None else moved
-        total = self._total if total is None else total
-        k = self.shifts_frames_.size
-        if d_earlier:
-            tables = np.concatenate([[0], 1 + np.arange(k)])
-            codes = np.concatenate([[code], codes])
-        else:
-            tables = 1 + k + np.arange(k)
-        ok = codes >= 0
-        tables, codes = tables[ok], codes[ok]
-        if tables.size == 0:
-            return
-        total[tables, codes] += 1
-        if rows.size:
-            moved[rows[:, None], tables[None, :], codes[None, :]] += 1
-
-    def _count_m_earlier(self, frame: int, moved, total, last_frame: int) -> None:
-        """Pairs (M_u, D_{u+s}) of frame u = ``frame``, for the shifts s with u + s <= ``last_frame``.
-
-        Done once the delays s_max frames later are known (or, for the last s_max frames, at the
-        end, on copies of the counts), so no loop over the shifts is needed.
+        ``offsets``: the changed regions' row offsets into the flat counts (None: M_t undefined);
+        ``code``: D_t's bin (-1: undefined).  Tables 0 .. k pair M_t with D_t and with D_{t-s}
+        (the delays are known); tables k+1 .. 2k pair D_t with M_{t-s} (the frames' changed
+        regions are kept for s_max frames).  Each pair is counted once, when its later frame
+        arrives, so the counts are complete after every frame.  One scatter per frame: the
+        cells are distinct (distinct regions x distinct tables), so ``+= 1`` counts each once.
         """
-        past = self._moved_ring[frame % self._history]
-        if past is None:
-            return
-        later = frame + self.shifts_frames_
-        codes = np.where(later <= last_frame, self._delay_codes(later), -1)
-        self._count_pairs(self._row_of[past], frame, -1, codes, d_earlier=False, moved=moved, total=total)
+        t, k, n_bins = self._frame, self.shifts_frames_.size, self.binning.n_bins
+        cells, parts = [], []
+        if offsets is not None:
+            earlier = t - self.shifts_frames_
+            codes = np.concatenate([[code], np.where(earlier >= 0, self._delay_ring[earlier % self._history], -1)])
+            tables = np.arange(k + 1)[codes >= 0]
+            codes = codes[codes >= 0]
+            self._total[tables, codes] += 1
+            cells.append((offsets[:, None] + (tables * n_bins + codes)[None, :]).ravel())
+        if code >= 0:
+            past = [self._moved_ring[u % self._history] if u >= 0 else None for u in t - self.shifts_frames_]
+            defined = np.array([p is not None for p in past])
+            if defined.any():
+                tables = 1 + k + np.flatnonzero(defined)
+                self._total[tables, code] += 1
+                parts = [p for p in past if p is not None]
+                sizes = np.array([p.size for p in parts])
+                cells.append(np.concatenate(parts) + np.repeat(tables * n_bins + code, sizes))
+        if cells:
+            index = np.concatenate(cells)
+            if index.size:
+                flat = self._moved.reshape(-1)
+                flat[index] += 1
 
     # --- testing ----------------------------------------------------------------------------
     def _null_order(self) -> np.ndarray:
         """Table indices of the shifts in shift order: -max .. -min, +min .. +max."""
         k = self.shifts_frames_.size
         return np.concatenate([1 + k + np.arange(k)[::-1], 1 + np.arange(k)])
-
-    def _settled_counts(self) -> tuple[np.ndarray, np.ndarray]:
-        """The counts with the pairs (M_u, D_{u+s}) of the last s_max frames added (on copies)."""
-        moved, total = self._moved[: self._n_rows].copy(), self._total.copy()
-        last = self._frame - 1
-        for frame in range(max(0, last - int(self.shifts_frames_.max()) + 1), last + 1):
-            self._count_m_earlier(frame, moved, total, last_frame=last)
-        return moved, total
 
     def _test(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, int, int]:
         """p, q, MI (bits), mask and tested flags for every region; pairs; null shifts used."""
@@ -393,7 +382,7 @@ class RegionSelfDetector:
         mi_bits = np.zeros(n_regions)
         tested = (self._onsets >= self.min_onsets) & (self._row_of >= 0)
         order = self._null_order()
-        moved, total = self._settled_counts()
+        moved, total = self._moved[: self._n_rows], self._total
         pairs = total.sum(axis=1)
         n_pairs = int(pairs[0])
         usable = order[pairs[order] >= MIN_PAIR_FRACTION * max(n_pairs, 1)]
