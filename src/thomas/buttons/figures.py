@@ -8,8 +8,13 @@
   the true functional patches outlined.
 * :func:`plot_learning_curves` -- several measures vs training pushes, one line per strategy
   with its interval (computed by the caller: ``mean``, ``low``, ``high`` columns);
-* :func:`write_figures` -- the first three from a run folder written by
-  :func:`thomas.buttons.storage.save_result`.
+* :func:`plot_contacts` -- presses that rang with a part of the finger other than the tip: the
+  tracked fingertip against the contact point over the panel, and press frames (seed, Fig. 7);
+* :func:`plot_audio_density` -- the auditory event point cloud and its thresholded density, the
+  prior work's labels (seed, Fig. 8a; :mod:`thomas.buttons.labels`);
+* :func:`write_figures` -- the figures from a run folder written by
+  :func:`thomas.buttons.storage.save_result` (the success curve, the press cloud, the heat map,
+  and Figs. 7 and 8a when the run saved what they need).
 
 Matplotlib is used through :class:`matplotlib.figure.Figure` objects only (no pyplot state, no
 display needed); files are written atomically.
@@ -28,17 +33,22 @@ from scipy import stats
 from thomas.io.atomic import FIGURE_DPI, save_figure
 
 __all__ = ["plot_success_curve", "plot_press_cloud", "plot_novel_heatmap", "plot_learning_curves",
-           "write_figures", "save_figure", "FIGURE_FILES"]
+           "plot_contacts", "plot_audio_density", "write_figures", "save_figure", "FIGURE_FILES"]
 
 FIGURE_FILES = {
     "success": "fig6_success.png",
     "presses": "fig8_presses.png",
     "heatmap": "novel_heatmap.png",
+    "contacts": "fig7_contacts.png",
+    "audio": "fig8a_audio.png",
 }
 """File names :func:`write_figures` writes into the run folder."""
 CONFIDENCE = 0.95
 PATCH_SIZE_PX = 10
 BUZZER_COLOUR, SILENT_COLOUR = "#1a9850", "#d73027"
+#: Colours of the finger parts in Fig. 7, and of the tracked point.
+PART_COLOURS = {"tip": "#4d4d4d", "pad": "#1f78b4", "side": "#ff7f00", "knuckle": "#e7298a"}
+TRACKED_COLOUR = "#00e5ff"
 
 
 def plot_success_curve(evaluation: pd.DataFrame, *, ax=None):
@@ -164,6 +174,117 @@ def plot_novel_heatmap(novel_image, probability, functional_patches=None, board_
     return figure
 
 
+def plot_contacts(panel_image: np.ndarray, pushes: pd.DataFrame, frames=None, origins=None,
+                  frame_pushes=None):
+    """Presses that rang, tracked fingertip against contact point, by finger part (seed, Fig. 7).
+
+    Parameters
+    ----------
+    panel_image : ndarray (H, W, 3) uint8
+    pushes : DataFrame
+        Columns ``phase``, ``training_pushes``, ``buzzer_true``, ``observed_x``, ``observed_y``
+        (tracked fingertip), ``contact_part``, ``contact_x``, ``contact_y`` (pixels); the
+        training pushes that really rang are drawn, a segment from the tracked point (dot) to
+        the contact point (cross) coloured by the part that touched.
+    frames : ndarray (n, S, S, 3) uint8, optional
+        Crops of press frames (:class:`thomas.buttons.contacts.ContactFrames`), drawn beside with
+        both points marked.
+    origins : ndarray (n, 2), optional
+        (x, y) of each crop's corner in the image (pixels).
+    frame_pushes : ndarray (n,), optional
+        Training push number of each crop.
+
+    Returns
+    -------
+    matplotlib Figure
+    """
+    n_frames = 0 if frames is None else len(frames)
+    figure = Figure(figsize=(6.4 + 2.2 * min(3, max(n_frames, 1)) * (n_frames > 0), 4.8), dpi=FIGURE_DPI,
+                    layout="constrained")
+    grid = figure.add_gridspec(2, 2 + 3 * (n_frames > 0), width_ratios=[1.5, 1.5] + [1] * 3 * (n_frames > 0))
+    ax = figure.add_subplot(grid[:, :2])
+    ax.imshow(panel_image)
+    rang = pushes[(pushes.phase == "train") & pushes.buzzer_true & pushes.observed_x.notna()
+                  & pushes.contact_x.notna()]
+    for part, colour in PART_COLOURS.items():
+        chosen = rang[rang.contact_part == part]
+        if chosen.empty:
+            continue
+        for row in chosen.itertuples():
+            ax.plot([row.observed_x, row.contact_x], [row.observed_y, row.contact_y], color=colour, lw=0.8)
+        ax.scatter(chosen.contact_x, chosen.contact_y, s=16, marker="x", c=colour, linewidths=1.0,
+                   label=f"{part} ({len(chosen)})")
+    ax.scatter(rang.observed_x, rang.observed_y, s=8, c=TRACKED_COLOUR, edgecolors="black", linewidths=0.3,
+               label="tracked fingertip")
+    ax.set_axis_off()
+    ax.legend(loc="lower right", fontsize="x-small", title="rang with", title_fontsize="x-small")
+    by_push = rang.set_index("training_pushes")
+    for k in range(min(n_frames, 6)):
+        crop_ax = figure.add_subplot(grid[k // 3, 2 + k % 3])
+        crop_ax.imshow(frames[k])
+        x0, y0 = (0, 0) if origins is None else origins[k]
+        push = None if frame_pushes is None else int(frame_pushes[k])
+        if push is not None and push in by_push.index:
+            row = by_push.loc[push]
+            row = row.iloc[0] if isinstance(row, pd.DataFrame) else row
+            colour = PART_COLOURS.get(row.contact_part, "white")
+            crop_ax.scatter([row.observed_x - x0], [row.observed_y - y0], s=30, c=TRACKED_COLOUR,
+                            edgecolors="black", linewidths=0.5)
+            crop_ax.scatter([row.contact_x - x0], [row.contact_y - y0], s=40, marker="x", c=colour, linewidths=1.5)
+            distance = float(np.hypot(row.contact_x - row.observed_x, row.contact_y - row.observed_y))
+            crop_ax.set_title(f"push {push}: {row.contact_part}, {distance:.0f} px", fontsize="x-small")
+        crop_ax.set_axis_off()
+    return figure
+
+
+def plot_audio_density(panel_image: np.ndarray, track_px: np.ndarray, labels=None):
+    """The auditory event point cloud and its thresholded density (seed, Fig. 8a).
+
+    Parameters
+    ----------
+    panel_image : ndarray (H, W, 3) uint8
+    track_px : ndarray (n, 2)
+        The fingertip's image positions during heard events (pixels), all training pushes.
+    labels : AudioDensityLabels, optional
+        Its kernel and threshold (defaults otherwise); the density is built here from
+        ``track_px``.
+
+    Returns
+    -------
+    matplotlib Figure
+        Left: the points over the panel. Right: D(p) (seconds of buzzing per patch), the patches
+        at or above the threshold outlined.
+    """
+    from thomas.buttons.labels import AudioDensityLabels
+
+    height, width = panel_image.shape[:2]
+    rows, cols = height // PATCH_SIZE_PX, width // PATCH_SIZE_PX
+    density = AudioDensityLabels(rows, cols) if labels is None else labels
+    density.update(None, True, np.asarray(track_px, dtype=np.float64).reshape(-1, 2))
+    figure = Figure(figsize=(12.0, 4.8), dpi=FIGURE_DPI, layout="constrained")
+    cloud_ax, density_ax = figure.subplots(1, 2)
+    cloud_ax.imshow(panel_image)
+    points = np.asarray(track_px, dtype=np.float64).reshape(-1, 2)
+    cloud_ax.scatter(points[:, 0], points[:, 1], s=6, c=BUZZER_COLOUR, edgecolors="white", linewidths=0.3,
+                     label=f"fingertip during heard events ({len(points)} points)")
+    cloud_ax.legend(loc="lower right", fontsize="x-small")
+    cloud_ax.set_axis_off()
+    grid = density.density_.reshape(rows, cols)
+    density_ax.imshow(panel_image, alpha=0.5)
+    shown = density_ax.imshow(np.ma.masked_equal(grid, 0.0), extent=(0, width, height, 0), cmap="viridis",
+                              alpha=0.75, interpolation="nearest")
+    above = grid >= density.threshold_s
+    if above.any():
+        density_ax.contour(np.arange(cols) * PATCH_SIZE_PX + PATCH_SIZE_PX / 2,
+                           np.arange(rows) * PATCH_SIZE_PX + PATCH_SIZE_PX / 2, above.astype(float),
+                           levels=[0.5], colors="red", linewidths=1.0)
+    density_ax.set_title(f"density (kernel std {density.bandwidth_px:g} px); red: >= {density.threshold_s:g} s "
+                         f"({int(above.sum())} patches labelled buzzer)", fontsize="small")
+    figure.colorbar(shown, ax=density_ax, fraction=0.035, label="buzzing per patch (s)")
+    density_ax.set_axis_off()
+    return figure
+
+
 def _figure_axes(ax, size):
     if ax is not None:
         return ax.figure, ax
@@ -174,7 +295,7 @@ def _figure_axes(ax, size):
 
 
 def write_figures(run_dir) -> dict[str, Path]:
-    """Regenerate the three figures from a saved run folder.
+    """Regenerate the figures from a saved run folder (:data:`FIGURE_FILES`).
 
     Parameters
     ----------
@@ -208,4 +329,13 @@ def write_figures(run_dir) -> dict[str, Path]:
                                     arrays.get("novel_board_patches"))
         written["heatmap"] = run_dir / FIGURE_FILES["heatmap"]
         save_figure(figure, written["heatmap"])
+    if "contact_x" in pushes:
+        figure = plot_contacts(arrays["panel_image"], pushes, arrays.get("contact_frames"),
+                               arrays.get("contact_frame_origins"), arrays.get("contact_frame_pushes"))
+        written["contacts"] = run_dir / FIGURE_FILES["contacts"]
+        save_figure(figure, written["contacts"])
+    if "audio_track_px" in arrays:
+        figure = plot_audio_density(arrays["panel_image"], arrays["audio_track_px"])
+        written["audio"] = run_dir / FIGURE_FILES["audio"]
+        save_figure(figure, written["audio"])
     return written

@@ -143,25 +143,27 @@ class AudioDensityLabels(PatchLabels):
             self.pressed_[int(patch)] = True
         points = np.asarray(track_px, dtype=np.float64).reshape(-1, 2)
         points = points[np.isfinite(points).all(axis=1)]
-        changed = np.zeros(self.density_.size, dtype=bool)
+        self.changed_ = 0
+        if not len(points):
+            return
         size, sigma = self.patch_size_px, self.bandwidth_px
         reach = KERNEL_RADIUS_SIGMAS * sigma
         weight = self.period_s * size * size / (2.0 * np.pi * sigma * sigma)
-        for x, y in points:
-            col_lo = max(0, int(np.floor((x - reach) / size)))
-            row_lo = max(0, int(np.floor((y - reach) / size)))
-            col_hi = min(self.n_cols, int(np.ceil((x + reach) / size)))
-            row_hi = min(self.n_rows, int(np.ceil((y + reach) / size)))
-            if col_lo >= col_hi or row_lo >= row_hi:
-                continue
-            cx = (np.arange(col_lo, col_hi) + 0.5) * size
-            cy = (np.arange(row_lo, row_hi) + 0.5) * size
-            squared = (cy[:, None] - y) ** 2 + (cx[None, :] - x) ** 2
-            kernel = np.where(squared <= reach * reach, weight * np.exp(-squared / (2.0 * sigma * sigma)), 0.0)
-            block = (np.arange(row_lo, row_hi)[:, None] * self.n_cols + np.arange(col_lo, col_hi)[None, :])
-            self.density_[block] += kernel
-            changed[block[kernel > 0]] = True
-        self.changed_ = int(changed.sum())
+        # the patches whose centres may lie within the kernel's reach of some point
+        col_lo = max(0, int(np.floor((points[:, 0].min() - reach) / size)))
+        row_lo = max(0, int(np.floor((points[:, 1].min() - reach) / size)))
+        col_hi = min(self.n_cols, int(np.ceil((points[:, 0].max() + reach) / size)))
+        row_hi = min(self.n_rows, int(np.ceil((points[:, 1].max() + reach) / size)))
+        if col_lo >= col_hi or row_lo >= row_hi:
+            return
+        cx = (np.arange(col_lo, col_hi) + 0.5) * size
+        cy = (np.arange(row_lo, row_hi) + 0.5) * size
+        squared = ((cy[None, :, None] - points[:, 1, None, None]) ** 2
+                   + (cx[None, None, :] - points[:, 0, None, None]) ** 2)  # (points, rows, cols)
+        kernel = np.where(squared <= reach * reach, weight * np.exp(-squared / (2.0 * sigma * sigma)), 0.0).sum(axis=0)
+        block = np.arange(row_lo, row_hi)[:, None] * self.n_cols + np.arange(col_lo, col_hi)[None, :]
+        self.density_[block] += kernel
+        self.changed_ = int((kernel > 0).sum())
 
     def labels(self, memory=None):
         buzzer = self.density_ >= self.threshold_s
