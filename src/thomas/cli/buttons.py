@@ -55,6 +55,14 @@ def buttons(
     checkpoints_option: str = typer.Option(
         None, "--checkpoints",
         help="Training pushes at which to evaluate, comma-separated (default 25,50,100,150,200 and the last)."),
+    contacts: str = typer.Option(
+        "tip", "--contacts",
+        help="tip: the level finger presses with its tip; any: a tilted approach, so its pad, side or "
+             "knuckle may press too."),
+    labels: str = typer.Option(
+        "press", "--labels",
+        help="Visual-model labels: press (outcomes per pressed patch) or audio-density (the prior work's "
+             "thresholded density of auditory events along the fingertip's track)."),
 ) -> None:
     """Learn to detect and press doorbell buttons (seed Figs. 5-8); writes Parquet + figures."""
     from pathlib import Path
@@ -103,6 +111,13 @@ def buttons(
     if panel_family not in available_panel_families():
         raise InputError(f"--panel-family: unknown panel family {panel_family!r}; valid: "
                          f"{', '.join(available_panel_families())}")
+    from thomas.buttons.labels import LABEL_SOURCES
+    from thomas.sim.push import CONTACT_MODES
+
+    if contacts not in CONTACT_MODES:
+        raise InputError(f"--contacts: unknown contacts mode {contacts!r}; valid: {', '.join(CONTACT_MODES)}")
+    if labels not in LABEL_SOURCES:
+        raise InputError(f"--labels: unknown label source {labels!r}; valid: {', '.join(LABEL_SOURCES)}")
     from thomas.buttons.changes import parse_change
 
     changes = tuple(parse_change(text) for text in change)
@@ -140,7 +155,8 @@ def buttons(
                                n_eval_pushes=eval_pushes, push_depth=None if random_depth else 1.0,
                                landing=landing, exploit_criterion=exploit_criterion,
                                switch_threshold_bits=switch_threshold, switch_patience=switch_patience,
-                               n_refined_candidates=refine, panel_family=panel_family)
+                               n_refined_candidates=refine, panel_family=panel_family, contacts=contacts,
+                               labels=labels)
     except ValueError as error:
         raise InputError(str(error)) from None
     from functools import partial
@@ -149,7 +165,8 @@ def buttons(
     with Progress("[progress.description]{task.description}", BarColumn(), MofNCompleteColumn(),
                   TimeRemainingColumn(), console=err_console) as bar:
         task = bar.add_task(f"{strategy}, seed {seed}", total=None)
-        result = run_buttons(config, env_factory=partial(make_doorbell_env, panel_family=panel_family),
+        result = run_buttons(config, env_factory=partial(make_doorbell_env, panel_family=panel_family,
+                                                         contacts=contacts),
                              progress=lambda done, total: bar.update(task, completed=done, total=total),
                              changes=changes, robot=robot)
     folder = Path(out)
@@ -212,7 +229,7 @@ def panels(
 @app.command("buttons-figures")
 @reports_input_errors
 def buttons_figures(run_dir: str = typer.Argument(..., help="A folder written by `thomas buttons`.")) -> None:
-    """Regenerate Figs. 6 and 8 and the novel-panel heat map from a saved run."""
+    """Regenerate Figs. 6, 7, 8a and 8b and the novel-panel heat map from a saved run."""
     from pathlib import Path
 
     from thomas.buttons.figures import write_figures
