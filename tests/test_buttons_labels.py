@@ -109,3 +109,29 @@ def test_registry_and_bad_parameters():
     for bad in ({"bandwidth_px": 0.0}, {"threshold_s": -1.0}, {"period_s": np.nan}):
         with pytest.raises(InputError, match=next(iter(bad))):
             AudioDensityLabels(ROWS, COLS, **bad)
+
+
+@pytest.mark.parametrize("arguments, message", [
+    (["--labels", "audio"], "--labels: unknown label source 'audio'; valid: press, audio-density"),
+    (["--contacts", "side"], "--contacts: unknown contacts mode 'side'; valid: tip, any"),
+])
+def test_cli_refuses_unknown_label_sources_and_contact_modes(tmp_path, arguments, message):
+    from typer.testing import CliRunner
+
+    from thomas.cli import app
+
+    out = tmp_path / "out"
+    result = CliRunner().invoke(app, ["buttons", *arguments, "--out", str(out)])
+    assert result.exit_code == 2, result.output
+    lines = [line for line in result.output.splitlines() if line.strip()]
+    assert lines == [f"error: {message}"]
+    assert not out.exists()
+
+
+def test_config_refuses_unknown_label_sources_and_contact_modes():
+    from thomas.buttons import ButtonsConfig
+
+    with pytest.raises(InputError, match="valid: press, audio-density"):
+        ButtonsConfig(labels="density")
+    with pytest.raises(InputError, match="valid: tip, any"):
+        ButtonsConfig(contacts="all")
