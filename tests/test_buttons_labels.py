@@ -14,7 +14,7 @@ from thomas.buttons.labels import (
     AudioDensityLabels,
     EventCloud,
     PressLabels,
-    make_patch_labels,
+    make_label_source,
 )
 from thomas.errors import InputError
 from thomas.learning.memory import OUTCOME_BUZZER, OUTCOME_SILENT, VisuospatialMemory
@@ -102,10 +102,10 @@ def test_event_cloud_keeps_every_point_with_its_push():
 
 def test_registry_and_bad_parameters():
     assert LABEL_SOURCES == ("press", "audio-density")
-    assert isinstance(make_patch_labels("press", ROWS, COLS), PressLabels)
-    assert make_patch_labels("audio-density", ROWS, COLS, bandwidth_px=3.0).bandwidth_px == 3.0
+    assert isinstance(make_label_source("press", ROWS, COLS), PressLabels)
+    assert make_label_source("audio-density", ROWS, COLS, bandwidth_px=3.0).bandwidth_px == 3.0
     with pytest.raises(InputError, match="valid: press, audio-density"):
-        make_patch_labels("density", ROWS, COLS)
+        make_label_source("density", ROWS, COLS)
     for bad in ({"bandwidth_px": 0.0}, {"threshold_s": -1.0}, {"period_s": np.nan}):
         with pytest.raises(InputError, match=next(iter(bad))):
             AudioDensityLabels(ROWS, COLS, **bad)

@@ -1,8 +1,8 @@
 """Where the visual model's labels come from: press outcomes (the seed) or auditory-event density
 (the prior work).
 
-Two ways of saying which image patches are buttons, each a :class:`PatchLabels` picked by name
-(:func:`make_patch_labels`, :data:`LABEL_SOURCES`; ``ButtonsConfig.labels`` / ``--labels``):
+Two ways of saying which image patches are buttons, each a :class:`LabelSource` picked by name
+(:func:`make_label_source`, :data:`LABEL_SOURCES`; ``ButtonsConfig.labels`` / ``--labels``):
 
 * ``"press"`` (default, the seed's Fig. 8b): a pressed patch is labelled buzzer iff its presses
   rang more often than not (:meth:`thomas.learning.memory.VisuospatialMemory.labels`); unpressed
@@ -23,9 +23,9 @@ Two ways of saying which image patches are buttons, each a :class:`PatchLabels` 
   reach -- the seed's first objection -- and the density counts how long it buzzed there, not
   how often pressing there rang -- its second.
 
-The labels are read through one interface: :meth:`PatchLabels.update` after each push,
-:meth:`PatchLabels.labels` (patches and 0/1 labels, for the visual model) and
-:meth:`PatchLabels.scores` (a per-patch score for ranking them, e.g. against the physics truth).
+The labels are read through one interface: :meth:`LabelSource.update` after each push,
+:meth:`LabelSource.labels` (patches and 0/1 labels, for the visual model) and
+:meth:`LabelSource.scores` (a per-patch score for ranking them, e.g. against the physics truth).
 """
 
 from __future__ import annotations
@@ -39,8 +39,8 @@ from thomas.learning.memory import OUTCOME_BUZZER, OUTCOME_SILENT
 from thomas.sim.camera import FRAME_PERIOD_S
 from thomas.vision.features import PATCH_SIZE_PX
 
-__all__ = ["PatchLabels", "PressLabels", "AudioDensityLabels", "EventCloud", "make_patch_labels", "LABEL_SOURCES",
-           "DEFAULT_LABELS", "DEFAULT_BANDWIDTH_PX", "DEFAULT_THRESHOLD_S", "TRACK_PERIOD_S",
+__all__ = ["LabelSource", "PressLabels", "AudioDensityLabels", "EventCloud", "make_label_source",
+           "LABEL_SOURCES", "DEFAULT_LABELS", "DEFAULT_BANDWIDTH_PX", "DEFAULT_THRESHOLD_S", "TRACK_PERIOD_S",
            "KERNEL_RADIUS_SIGMAS"]
 
 DEFAULT_LABELS = "press"
@@ -56,7 +56,7 @@ KERNEL_RADIUS_SIGMAS = 4.0
 """The density kernel is cut at this many standard deviations (its weight beyond: < 4e-4)."""
 
 
-class PatchLabels(ABC):
+class LabelSource(ABC):
     """Where the visual model's training labels come from (module docstring)."""
 
     name: str = ""
@@ -77,7 +77,7 @@ class PatchLabels(ABC):
         """(R * C,) score of every patch being a button (higher = more; for ranking)."""
 
 
-class PressLabels(PatchLabels):
+class PressLabels(LabelSource):
     """The seed's labels: press outcomes counted per patch by the robot's memory."""
 
     name = "press"
@@ -94,7 +94,7 @@ class PressLabels(PatchLabels):
         return memory.probability()[:, OUTCOME_BUZZER]
 
 
-class AudioDensityLabels(PatchLabels):
+class AudioDensityLabels(LabelSource):
     """The prior work's labels: thresholded density of auditory events along the fingertip's track.
 
     Parameters
@@ -196,10 +196,10 @@ class EventCloud:
 
 
 LABEL_SOURCES = ("press", "audio-density")
-"""Names of the label sources (:func:`make_patch_labels`)."""
+"""Names of the label sources (:func:`make_label_source`)."""
 
 
-def make_patch_labels(name: str, n_rows: int, n_cols: int, **params) -> PatchLabels:
+def make_label_source(name: str, n_rows: int, n_cols: int, **params) -> LabelSource:
     """The label source ``name`` (:data:`LABEL_SOURCES`) for an R x C patch grid.
 
     Raises

@@ -6,7 +6,7 @@ import math
 
 import numpy as np
 
-from thomas.buttons.labels import DEFAULT_LABELS, make_patch_labels
+from thomas.buttons.labels import DEFAULT_LABELS, make_label_source
 from thomas.buttons.measures import entropy_parts
 from thomas.buttons.refinement import elite_positions, refine_behaviours
 from thomas.errors import InputError
@@ -133,7 +133,7 @@ class ButtonLearner:
         self.n_forward_samples = 0
         self.n_observed = 0
         #: Where the visual model's labels come from (:mod:`thomas.buttons.labels`).
-        self.patch_labels = make_patch_labels(getattr(config, "labels", DEFAULT_LABELS), self.rows, self.cols)
+        self.label_source = make_label_source(getattr(config, "labels", DEFAULT_LABELS), self.rows, self.cols)
 
     def _new_forward_model(self) -> LWPR:
         return LWPR(
@@ -391,7 +391,7 @@ class ButtonLearner:
         patch = self.patch_of(location_px)
         if location_px is None or not np.all(np.isfinite(np.asarray(location_px, dtype=float))):
             return None
-        self.patch_labels.update(patch, bool(buzzer_detected), np.zeros((0, 2)) if track_px is None else track_px)
+        self.label_source.update(patch, bool(buzzer_detected), np.zeros((0, 2)) if track_px is None else track_px)
         free = np.asarray(behaviour, dtype=np.float64)[self.free]
         location = np.asarray(location_px, dtype=np.float64)
         self.forward_model.partial_fit(free[None, :], location[None, :])
@@ -402,7 +402,7 @@ class ButtonLearner:
         seen = bool(self.visible[patch])
         self.memory.record(patch, OUTCOME_BUZZER if buzzer_detected else OUTCOME_SILENT,
                            self.features[patch, APPEARANCE_FEATURES] if seen else None)
-        labelled, labels = self.patch_labels.labels(self.memory)
+        labelled, labels = self.label_source.labels(self.memory)
         if not self.visible.all():  # a dark patch's features say nothing about what it looks like
             keep = self.visible[labelled]
             labelled, labels = labelled[keep], labels[keep]
