@@ -146,7 +146,10 @@ def run(argv) -> None:
     parser.add_argument("--families", default="classic,realistic")
     parser.add_argument("--out", required=True)
     parser.add_argument("--workers", type=int, default=1)
+    parser.add_argument("--max-minutes", type=float, default=float("inf"),
+                        help="Start no new seed after this many minutes (one worker).")
     args = parser.parse_args(argv)
+    started = time.time()
     out = Path(args.out)
     out.parent.mkdir(parents=True, exist_ok=True)
     done = set()
@@ -161,6 +164,8 @@ def run(argv) -> None:
                 _append(out, future.result())
     else:
         for s, f in todo:
+            if time.time() - started > 60.0 * args.max_minutes:
+                break
             _append(out, run_seed(s, f))
 
 
