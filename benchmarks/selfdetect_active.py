@@ -35,7 +35,7 @@ import pandas as pd
 
 from selfdetect_evaluation import JOINT_TRUTH
 from thomas.experiments.babbling import record_babbling
-from thomas.selfdetect.detector import SelfDetector
+from thomas.selfdetect import SelfDetector
 
 #: Policies compared, as ``record_babbling(babbling=...)``.
 POLICIES = ("single", "active")

@@ -28,16 +28,30 @@ and ``P(H1 | data) = 1 / (1 + exp(-Lambda))`` (prior odds 1).
 **Choice: Chernoff's sequential design of experiments** (H. Chernoff, *Ann. Math. Statist.*
 30 (1959) 755-770). One more command of joint ``j`` changes ``Lambda`` of pair ``(f, j)`` by
 ``KL(p1 || q_f)`` in expectation if ``H1`` holds and by ``-KL(q_f || p1)`` if ``H0`` holds
-(``p1`` the posterior mean of ``p`` under ``H1``). The *value* of joint ``j`` is the expected
-progress towards a decision summed over the pairs still undecided (``|Lambda| <``
-:data:`DECIDED_LOG_RATIO`)::
+(``p1`` the posterior mean of ``p`` under ``H1``). The *progress* of a command of ``j`` on pair
+``(f, j)`` is that drift, counted while the pair is undecided (``|Lambda| <``
+:data:`DECIDED_LOG_RATIO`); its ``H1`` part also while the feature's self-ness is not settled
+(its largest ``Lambda`` below :data:`SELF_LOG_RATIO` and above ``-DECIDED_LOG_RATIO``: the
+self-detection test needs many more responses than this model to declare a feature, and only
+commands of joints that move it give them)::
 
-    v_j = sum_(f undecided) P(H1) KL(p1 || q_f) + P(H0) KL(q_f || p1)
+    progress_fj = P(H1) KL(p1 || q_f) [undecided or unsettled] + P(H0) KL(q_f || p1) [undecided]
+    v_j = sum_f progress_fj
 
-Pairs already decided, and features that never move, add nothing; a joint whose pairs are all
-decided is commanded only by the exploration share. The policy (:class:`EvidencePolicy`) draws
-the joint with probability ``eps / J + (1 - eps) v_j / sum v`` (``eps`` =
-:data:`EXPLORATION_SHARE`).
+Decided pairs of settled features, and features that never move, add nothing; a joint with
+nothing left adds nothing and is commanded only by the exploration share. The policy
+(:class:`EvidencePolicy`) draws the joint with probability ``eps / J + (1 - eps) v_j / sum v``
+(``eps`` = :data:`EXPLORATION_SHARE`).
+
+**Which target.** A feature can only be learnt from while it is in sight, and whether it is
+depends on where the joints are (a marker near the base hides behind the arm in most of its
+poses). Each joint's range is cut into :data:`TARGET_BINS` bins, and the evidence counts, per
+feature, the frames it was seen in while the joint's goal was in each bin (:meth:`ResponseEvidence.sight`).
+A bin's value is the progress still to be made on each feature (summed over all joints: a feature
+in sight can be learnt from with every later command) weighted by the chance of seeing it there;
+the target is drawn uniformly in a bin picked by that value above the least valuable bin's (what
+features seen everywhere add is the same in every bin), sharpened by :data:`TARGET_SHARPNESS`, and
+a share :data:`TARGET_EXPLORATION_SHARE` of targets is uniform over the whole range.
 
 **Validity of the tests on an active recording.** The robot's choices react to what it saw, so
 the recording is not the i.i.d. joint sets that the tests' nulls assume unless the choice is
@@ -53,10 +67,14 @@ organised around them:
   track and everything up to the anchor, the block's joint sets are then i.i.d., so every order is
   equally likely: the gap-permutation test stays exact, at the price of choosing for ``K``
   commands at a time.
-* The *target* is not chosen either: a fresh uniform draw from the babbling box, as in random
-  babbling, so joint ``j``'s targets stay exchangeable across its commands and the target
-  shuffle of the joint test (:mod:`thomas.selfdetect.joints`) stays exact. (A target chosen far
-  from the last one would move the features more, but it would make the targets a Markov chain.)
+* The *target* does not enter the timing tests (gap-permutation, schedule-redraw): under their
+  null hypothesis the feature's track does not depend on the commands at all, so they stay exact
+  whatever the targets. It does enter the joint test (:mod:`thomas.selfdetect.joints`), whose
+  target shuffle assumes joint ``j``'s targets exchangeable across its commands; chosen targets
+  are not (they depend on what was seen), so on an active recording that part of the joint test
+  is approximate; its binomial test of the commands that set ``j`` alone is unaffected (its null
+  rate is an assumption either way). ``choose_targets=False`` keeps uniform targets and the joint
+  test exact.
 """
 
 from __future__ import annotations
@@ -88,8 +106,12 @@ RESPONSE_WINDOW_S = MOVE_DURATION_S + 0.2
 EFFECT_SHARE = 0.5
 #: Points of the uniform H1 prior on the moving chance.
 EFFECT_GRID = 16
-#: A pair is decided once |log-likelihood ratio| reaches this (natural log).
-DECIDED_LOG_RATIO = 6.0
+#: A pair is decided once |log-likelihood ratio| reaches this (natural log): about three
+#: responses of a still-standing feature, what the joint test needs to name a joint.
+DECIDED_LOG_RATIO = 9.0
+#: A feature's self-ness is settled once some joint's log-likelihood ratio reaches this: about a
+#: dozen responses, what the gap-permutation test needs to declare a feature self (development seeds).
+SELF_LOG_RATIO = 40.0
 #: Share of each choice drawn uniformly over the joints.
 EXPLORATION_SHARE = 0.1
 #: Moved: net displacement above JITTER_FACTOR x the jitter of a difference of two positions.
@@ -106,6 +128,9 @@ RATE_FLOOR = 1e-3
 TARGET_BINS = 5
 #: Share of each target drawn uniformly over the joint's whole range.
 TARGET_EXPLORATION_SHARE = 0.2
+#: The target's bin is drawn with probability proportional to its value to this power (a soft
+#: argmax: a bin twice as valuable is picked this power of 2 times as often).
+TARGET_SHARPNESS = 4.0
 
 
 def _kl_bernoulli(a: np.ndarray, b: np.ndarray) -> np.ndarray:
@@ -130,6 +155,16 @@ class ResponseEvidence:
     low, high : ndarray, shape (n_joints,), optional
         The joints' ranges (rad), for the sight statistics of :meth:`sight` (default: no sight
         statistics).
+
+    Attributes
+    ----------
+    features : list of str
+        Features in order of first sighting (the rows of every array below).
+    trials, moves : ndarray, shape (n_features, n_joints)
+        Response windows of each joint's commands in which the feature was seen at both ends, and
+        those in which it moved.
+    rest_trials, rest_moves : ndarray, shape (n_features,)
+        The same for the rest windows.
     """
 
     def __init__(self, n_joints: int, *, window_s: float = RESPONSE_WINDOW_S, low: np.ndarray | None = None,
@@ -141,10 +176,10 @@ class ResponseEvidence:
         self.n_joints = int(n_joints)
         self.window_s = float(window_s)
         self.features: list[str] = []
-        self._trials = np.zeros((0, self.n_joints))
-        self._moves = np.zeros((0, self.n_joints))
-        self._rest_trials = np.zeros(0)
-        self._rest_moves = np.zeros(0)
+        self.trials = np.zeros((0, self.n_joints))
+        self.moves = np.zeros((0, self.n_joints))
+        self.rest_trials = np.zeros(0)
+        self.rest_moves = np.zeros(0)
         self._frames: deque[tuple[float, dict[str, tuple[float, float]]]] = deque()
         self._pending: list[tuple[float, int, dict[str, tuple[float, float]]]] = []
         self._last_command_s = -math.inf
@@ -161,10 +196,10 @@ class ResponseEvidence:
         if name not in self._second_differences:
             self.features.append(name)
             self._second_differences[name] = deque(maxlen=JITTER_SAMPLES)
-            self._trials = np.vstack([self._trials, np.zeros(self.n_joints)])
-            self._moves = np.vstack([self._moves, np.zeros(self.n_joints)])
-            self._rest_trials = np.append(self._rest_trials, 0.0)
-            self._rest_moves = np.append(self._rest_moves, 0.0)
+            self.trials = np.vstack([self.trials, np.zeros(self.n_joints)])
+            self.moves = np.vstack([self.moves, np.zeros(self.n_joints)])
+            self.rest_trials = np.append(self.rest_trials, 0.0)
+            self.rest_moves = np.append(self.rest_moves, 0.0)
             self._bin_seen = np.concatenate([self._bin_seen, np.zeros((1, self.n_joints, TARGET_BINS))])
         return self.features.index(name)
 
@@ -217,8 +252,8 @@ class ResponseEvidence:
             before = self._frames[int(np.searchsorted(times, rest_start + 1e-9, side="right")) - 1][1]
             for name, moved in self._moved(before, latest).items():
                 k = self._index(name)
-                self._rest_trials[k] += 1.0
-                self._rest_moves[k] += moved
+                self.rest_trials[k] += 1.0
+                self.rest_moves[k] += moved
         self._pending.append((float(t_s), int(joint), dict(latest)))
         self._last_command_s = float(t_s)
 
@@ -237,13 +272,13 @@ class ResponseEvidence:
     def _resolve(self, joint: int, start: dict, end: dict) -> None:
         for name, moved in self._moved(start, end).items():
             k = self._index(name)
-            self._trials[k, joint] += 1.0
-            self._moves[k, joint] += moved
+            self.trials[k, joint] += 1.0
+            self.moves[k, joint] += moved
 
     # --- evidence ------------------------------------------------------------------------------
     def base_rates(self) -> np.ndarray:
         """Posterior mean of each feature's base rate ``q_f`` of moving, shape (n_features,)."""
-        q = (self._rest_moves + 1.0) / (self._rest_trials + 2.0)
+        q = (self.rest_moves + 1.0) / (self.rest_trials + 2.0)
         return np.clip(q, RATE_FLOOR, 1.0 - RATE_FLOOR)
 
     def _grid(self) -> tuple[np.ndarray, np.ndarray]:
@@ -251,7 +286,7 @@ class ResponseEvidence:
         q = self.base_rates()
         share = EFFECT_SHARE + (1.0 - EFFECT_SHARE) * (np.arange(EFFECT_GRID) + 0.5) / EFFECT_GRID
         p = np.clip(q[:, None] + (1.0 - q[:, None]) * share[None, :], RATE_FLOOR, 1.0 - RATE_FLOOR)
-        k, n = self._moves[:, :, None], self._trials[:, :, None]
+        k, n = self.moves[:, :, None], self.trials[:, :, None]
         loglik = k * np.log(p[:, None, :]) + (n - k) * np.log1p(-p[:, None, :])
         return p, loglik
 
@@ -261,7 +296,7 @@ class ResponseEvidence:
         _, loglik = self._grid()
         top = loglik.max(axis=2, keepdims=True)
         h1 = top[..., 0] + np.log(np.exp(loglik - top).mean(axis=2))
-        h0 = self._moves * np.log(q) + (self._trials - self._moves) * np.log1p(-q)
+        h0 = self.moves * np.log(q) + (self.trials - self.moves) * np.log1p(-q)
         return h1 - h0
 
     def sight(self) -> np.ndarray:
@@ -280,20 +315,25 @@ class ResponseEvidence:
         p1 = (weights * p[:, None, :]).sum(axis=2) / weights.sum(axis=2)
         ratio = self.log_ratio()
         posterior = 1.0 / (1.0 + np.exp(-np.clip(ratio, -50.0, 50.0)))
-        progress = posterior * _kl_bernoulli(p1, q) + (1.0 - posterior) * _kl_bernoulli(q, p1)
-        return np.where(np.abs(ratio) < DECIDED_LOG_RATIO, progress, 0.0)
+        undecided = np.abs(ratio) < DECIDED_LOG_RATIO
+        best = ratio.max(axis=1, keepdims=True)
+        unsettled = (best < SELF_LOG_RATIO) & (best > -DECIDED_LOG_RATIO)  # neither surely self nor surely not
+        towards_h1 = posterior * _kl_bernoulli(p1, q)
+        towards_h0 = (1.0 - posterior) * _kl_bernoulli(q, p1)
+        return np.where(undecided | unsettled, towards_h1, 0.0) + np.where(undecided, towards_h0, 0.0)
 
     def value(self) -> np.ndarray:
         """Expected progress towards a decision of one more command of each joint, shape (n_joints,) (nats)."""
         return self.pair_values().sum(axis=0)
 
     def target_value(self, joint: int) -> np.ndarray:
-        """Expected progress of a command of ``joint`` ending in each bin of its range, shape (TARGET_BINS,):
-        the pairs' progress weighted by the chance of seeing the feature there."""
+        """Value of holding ``joint`` in each bin of its range, shape (TARGET_BINS,): each feature's
+        progress still to be made (summed over all joints: a feature in sight can be learnt from
+        with every later command) weighted by the chance of seeing it while the joint is there."""
         values = self.pair_values()
         if not values.size:
             return np.zeros(TARGET_BINS)
-        return (values[:, joint, None] * self.sight()[:, joint, :]).sum(axis=0)
+        return (values.sum(axis=1)[:, None] * self.sight()[:, joint, :]).sum(axis=0)
 
 
 class BabblingPolicy(ABC):
@@ -408,7 +448,8 @@ class ActiveBabbler(Babbler):
     def next_command(self, t_command: float) -> tuple[np.ndarray, np.ndarray]:
         """Command ``self.next_index``: its joint (one-hot, shape (n_joints,)), drawn from the current
         block's plan, and the new goal (rad): the joint's target drawn uniformly in a bin of its
-        range picked in proportion to :meth:`ResponseEvidence.target_value` (a share
+        range picked with probability proportional to the bin's :meth:`ResponseEvidence.target_value`
+        above the least valuable bin's, to the power :data:`TARGET_SHARPNESS` (a share
         :data:`TARGET_EXPLORATION_SHARE` uniformly over the whole range)."""
         index = self.next_index
         n = len(self.joints)
@@ -426,11 +467,12 @@ class ActiveBabbler(Babbler):
     def _target(self, joint: int) -> float:
         low, high = self.low[joint], self.high[joint]
         value = self.evidence.target_value(joint) if self.choose_targets else np.zeros(TARGET_BINS)
-        total = float(value.sum())
-        if not total > 0 or self.rng.random() < TARGET_EXPLORATION_SHARE:
+        excess = value - value.min()  # what features seen everywhere add is the same in every bin
+        if not excess.max() > 0 or self.rng.random() < TARGET_EXPLORATION_SHARE:
             return float(self.rng.uniform(low, high))
+        weight = (excess / excess.max()) ** TARGET_SHARPNESS
         width = (high - low) / TARGET_BINS
-        where = int(self.rng.choice(TARGET_BINS, p=value / total))
+        where = int(self.rng.choice(TARGET_BINS, p=weight / weight.sum()))
         return float(low + width * (where + self.rng.random()))
 
     def observe(self, t_s: float, detections: dict[str, tuple[float, float]]) -> None:
