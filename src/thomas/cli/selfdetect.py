@@ -248,7 +248,8 @@ def babble(
     fps: float = typer.Option(30.0, "--fps", help="Camera frame rate."),
     tracking: str = typer.Option("image", "--tracking", help="image (render + segment) | projected (fast)."),
     babbling: str = typer.Option("all", "--babbling", help="Which joints each command sets: all | subset "
-                                 "(each with probability 0.6) | single (one, picked uniformly)."),
+                                 "(each with probability 0.6) | single (one, picked uniformly) | active (one, "
+                                 "picked from the robot's evidence so far; docs/selfdetect.md, Active babbling)."),
     test: str = typer.Option(
         "schedule-redraw",
         "--test",
@@ -271,8 +272,8 @@ def babble(
 
     if tracking not in ("image", "projected"):
         raise InputError(f"unknown --tracking {tracking!r}; choose image or projected")
-    if babbling not in ("all", "subset", "single"):
-        raise InputError(f"unknown design {babbling!r}; choose all, subset or single", option="--babbling")
+    if babbling not in ("all", "subset", "single", "active"):
+        raise InputError(f"unknown design {babbling!r}; choose all, subset, single or active", option="--babbling")
     if test not in _SELFDETECT_TESTS:
         raise InputError(f"unknown --test {test!r}; choose one of {', '.join(_SELFDETECT_TESTS)}")
     _check_number("--duration", duration, above=0.0, at_most=MAX_SIMULATED_S)
