@@ -20,6 +20,7 @@ Run (results appended to ``--out`` as JSON lines, one per seed; ``--report`` pri
     python benchmarks/buttons_changes.py --seeds 4000-4019 --workers 2 --robots robots --only-moves --moves \\
         --out moves.jsonl     # after a first run with --robots robots
     python benchmarks/buttons_changes.py --report changes.jsonl moves.jsonl
+    python benchmarks/buttons_changes.py --live-reachable --seeds 4000-4009   # can a press ring the moved panel?
 """
 
 from __future__ import annotations
@@ -138,6 +139,20 @@ def _moves(out: dict, seed: int, family: str, robot) -> None:
                                "forgotten_cells": record["forgotten_cells"]}
 
 
+def live_reachable(seed: int, family: str, shift_px: float) -> int:
+    """Patches of panel ``seed`` shifted right by ``shift_px`` where a full-depth press rings
+    (physics truth, :func:`thomas.buttons.evaluation.env_truth`): 0 means no press of the arm can
+    ring that panel."""
+    from thomas.buttons.changes import Scene, build_env
+    from thomas.buttons.evaluation import env_truth
+
+    os.environ.setdefault("MUJOCO_GL", "egl")
+    env, _ = build_env(Scene(seed, family, shift_px=(float(shift_px), 0.0)), seed=0)
+    truth = env_truth(env)
+    env.close()
+    return int(np.asarray(truth.live, bool).sum())
+
+
 def _seeds(text: str) -> list[int]:
     seeds = []
     for part in text.split(","):
@@ -228,7 +243,16 @@ def main(argv=None) -> None:
                         help="Only the moved-panel experiment, on the robots saved in --robots.")
     parser.add_argument("--out", default="buttons_changes.jsonl")
     parser.add_argument("--report", metavar="JSONL", nargs="+")
+    parser.add_argument("--live-reachable", action="store_true",
+                        help="Print, per seed and shift, the patches of the moved panel where a press rings.")
     args = parser.parse_args(argv)
+    if args.live_reachable:
+        print("| seed | " + " | ".join(f"{shift} px" for shift in MOVES_PX) + " |")
+        print("|---" * (len(MOVES_PX) + 1) + "|")
+        for seed in _seeds(args.seeds):
+            print(f"| {seed} | " + " | ".join(str(live_reachable(seed, args.family, shift))
+                                              for shift in MOVES_PX) + " |", flush=True)
+        return
     if args.report:
         report(args.report)
         return
