@@ -10,8 +10,6 @@ every patch of S once with its true outcome. The learners:
 * ``ceiling`` -- :class:`thomas.learning.visual_model.VisualModel` (defaults) fitted on every
   reachable patch of the training panel with its physics truth (``fit``: 20 epochs);
 * ``prior`` -- Pr(V = buzzer | p) = 0.5 everywhere (the untrained model; a floor);
-* ``base-rate`` -- Pr(V = buzzer | p) = the share of live patches in the training panel's S
-  everywhere (a constant that knows only how rare live patches are: the calibrated floor);
 * ``shuffled`` -- the ceiling's fit on the same patches with the labels permuted (a floor that
   has learned something, but nothing true);
 * ``inverted`` -- fitted on the negated labels (a deliberately bad learner: it has learned the
@@ -75,7 +73,7 @@ HIGHER_IS_BETTER = {"ap": True, "lookalike_ap": True, "log_loss_bits": False, "b
                     "h_m_given_v_bits": False, "i_m_v_bits": True, "saturated": False}
 FIX_ALPHA = 1.0
 """The L2 penalty of the ``-alpha1`` learners."""
-LEARNER_ORDER = ("ceiling", "prior", "base-rate", "shuffled", "inverted", "ceiling-alpha1",
+LEARNER_ORDER = ("ceiling", "prior", "shuffled", "inverted", "ceiling-alpha1",
                  *(f"online-random-{n}{variant}" for n in ONLINE_PUSHES
                    for variant in ("", "-view", "-alpha1")))
 
@@ -120,7 +118,6 @@ def learners(features, reachable, live, seed: int) -> dict:
     x, y = features[reachable], live[reachable].astype(int)
     out = {"ceiling": Fitted(VisualModel(random_state=seed).fit(x, y)),
            "prior": Constant(0.5),
-           "base-rate": Constant(float(y.mean())),
            "shuffled": Fitted(VisualModel(random_state=seed).fit(x, rng.permutation(y))),
            "inverted": Fitted(VisualModel(random_state=seed).fit(x, 1 - y)),
            "ceiling-alpha1": Fitted(VisualModel(alpha=FIX_ALPHA, random_state=seed).fit(x, y))}
@@ -215,7 +212,7 @@ def plot(curves: pd.DataFrame, path: Path) -> None:
     ax.plot([0, 1], [0, 1], color="grey", lw=0.8, ls="--")
     for name in LEARNER_ORDER:
         part = curves[(curves.learner == name) & (curves.n > 0)]
-        if name in ("prior", "base-rate") or part.empty:
+        if name in ("prior",) or part.empty:
             continue
         ax.plot(part.mean_predicted, part.fraction_live, marker="o", ms=3, label=name)
     ax.set_xlabel("predicted Pr(V = buzzer | p)")
