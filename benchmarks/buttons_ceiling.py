@@ -36,7 +36,8 @@ Run (development panels 2000-2009, novel panels 2100-2119)::
 
 Writes ``ceiling.csv`` (one row per training panel and learner), ``reliability.csv``,
 ``ceiling.md`` (means with 95 % bootstrap intervals over training panels, paired differences
-ceiling minus each floor) and ``reliability.png``.
+ceiling minus each other learner and each fix minus the default schedule) and
+``reliability.png``; ``--table-only`` rewrites ``ceiling.md`` from the saved tables.
 """
 
 from __future__ import annotations
@@ -187,6 +188,20 @@ def tabulate(frame: pd.DataFrame) -> str:
             d = paired_difference(sign * wide[m]["ceiling"], sign * wide[m][name], n_resamples=RESAMPLES)
             cells.append(f"{d.mean:+.3f} [{d.low:+.3f}, {d.high:+.3f}] p={d.p_value:.2g}")
         lines.append(f"| {name} | " + " | ".join(cells) + " |")
+    lines += ["", "Paired by training panel: each fix minus the default schedule at the same presses "
+              "(raw differences); mean [95 % bootstrap interval], sign-flip p", "",
+              "| learner minus online-random-N | " + " | ".join(MEASURES[:-1]) + " |",
+              "|---|" + "---|" * (len(MEASURES) - 1)]
+    for n in ONLINE_PUSHES:
+        for variant in ("-view", "-alpha1"):
+            name, base = f"online-random-{n}{variant}", f"online-random-{n}"
+            if name not in learners_seen or base not in learners_seen:
+                continue
+            cells = []
+            for m in MEASURES[:-1]:
+                d = paired_difference(wide[m][name], wide[m][base], n_resamples=RESAMPLES)
+                cells.append(f"{d.mean:+.3f} [{d.low:+.3f}, {d.high:+.3f}] p={d.p_value:.2g}")
+            lines.append(f"| {name} | " + " | ".join(cells) + " |")
     return "\n".join(lines)
 
 
@@ -228,7 +243,13 @@ def main() -> None:
     parser.add_argument("--novel-panels", type=int, nargs="+", default=list(range(2100, 2120)))
     parser.add_argument("--panel-family", default="realistic")
     parser.add_argument("--out", type=Path, required=True)
+    parser.add_argument("--table-only", action="store_true",
+                        help="rewrite ceiling.md from the saved ceiling.csv and reliability.csv")
     args = parser.parse_args()
+    if args.table_only:
+        frame, curves = pd.read_csv(args.out / "ceiling.csv"), pd.read_csv(args.out / "reliability.csv")
+        write_report(args, frame, curves)
+        return
     started = time.perf_counter()
     factory = functools.partial(make_doorbell_env, panel_family=args.panel_family)
     novel = load_novel_panels(args.novel_panels, env_factory=factory)
@@ -252,14 +273,19 @@ def main() -> None:
     args.out.mkdir(parents=True, exist_ok=True)
     frame.to_csv(args.out / "ceiling.csv", index=False)
     curves.to_csv(args.out / "reliability.csv", index=False)
+    write_report(args, frame, curves)
+    plot(curves, args.out / "reliability.png")
+    print(f"total {time.perf_counter() - started:.0f} s")
+
+
+def write_report(args, frame: pd.DataFrame, curves: pd.DataFrame) -> None:
+    """``ceiling.md``: the tables of :func:`tabulate` and the reliability table."""
     text = tabulate(frame)
     (args.out / "ceiling.md").write_text(
         f"Family {args.panel_family}; novel panels {args.novel_panels[0]}-{args.novel_panels[-1]}.\n\n"
         + text + "\n\nReliability (pooled over training and novel panels):\n\n"
         + reliability_table(curves) + "\n")
-    plot(curves, args.out / "reliability.png")
     print(text)
-    print(f"total {time.perf_counter() - started:.0f} s")
 
 
 if __name__ == "__main__":
