@@ -21,6 +21,7 @@ Run (results appended to ``--out`` as JSON lines, one per seed; ``--report`` pri
         --out moves.jsonl     # after a first run with --robots robots
     python benchmarks/buttons_changes.py --report changes.jsonl moves.jsonl
     python benchmarks/buttons_changes.py --live-reachable --seeds 4000-4009   # can a press ring the moved panel?
+    python benchmarks/buttons_changes.py --diagnose-new-panel --robots robots --seeds 4000-4011
 """
 
 from __future__ import annotations
@@ -153,6 +154,36 @@ def live_reachable(seed: int, family: str, shift_px: float) -> int:
     return int(np.asarray(truth.live, bool).sum())
 
 
+def new_panel_diagnosis(seed: int, family: str, robots) -> dict:
+    """Why the carried robot misses on the unseen panel before any push there: does its visual
+    model rank the ringing patches first (physics truth), and does exploitation choose them?
+
+    Replays the carried robot's checkpoint at 0 pushes of :func:`one_seed` (same seeds, same
+    exploitation pushes) from the robot saved in ``robots/<seed>``."""
+    from thomas.buttons.evaluation import env_truth
+    from thomas.buttons.robot import load_robot
+    from thomas.buttons.changes import Scene, build_env
+    from thomas.vision.features import patch_features
+
+    os.environ.setdefault("MUJOCO_GL", "egl")
+    robot = load_robot(Path(robots) / str(seed))
+    panel = seed + NEW_PANEL_OFFSET
+    env, frame = build_env(Scene(panel, family), seed=0)
+    truth = env_truth(env)
+    env.close()
+    live, reachable = np.asarray(truth.live, bool), np.asarray(truth.reachable, bool)
+    p_visual = robot.visual_model.predict_proba(patch_features(frame, dtype=np.float64))[:, 1]
+    top = np.argsort(-np.where(reachable, p_visual, -1.0))[:5]
+    result = _run(_config(seed=seed + 2, panel_seed=panel, n_pushes=1, checkpoints=(0,),
+                          n_eval_pushes=NEW_EVAL, panel_family=family), robot=robot)
+    chosen = result.pushes.loc[result.pushes.phase == "eval"]
+    return {"seed": seed, "success_at_0": float(result.evaluation.success_rate.iloc[0]),
+            "ringing_patches": int(live.sum()), "top5_reachable_ringing": int(live[top].sum()),
+            "max_p_visual_ringing": float(p_visual[live].max()) if live.any() else None,
+            "median_p_visual_chosen": float(chosen.visual_p_buzzer.median()),
+            "median_forward_error_px": float(np.nanmedian(chosen.forward_error_px))}
+
+
 def _seeds(text: str) -> list[int]:
     seeds = []
     for part in text.split(","):
@@ -245,7 +276,18 @@ def main(argv=None) -> None:
     parser.add_argument("--report", metavar="JSONL", nargs="+")
     parser.add_argument("--live-reachable", action="store_true",
                         help="Print, per seed and shift, the patches of the moved panel where a press rings.")
+    parser.add_argument("--diagnose-new-panel", action="store_true",
+                        help="Replay the carried robot's first checkpoint on the unseen panel (needs --robots).")
     args = parser.parse_args(argv)
+    if args.diagnose_new_panel:
+        keys = ("seed", "success_at_0", "ringing_patches", "top5_reachable_ringing", "max_p_visual_ringing",
+                "median_p_visual_chosen", "median_forward_error_px")
+        print("| " + " | ".join(keys) + " |\n" + "|---" * len(keys) + "|")
+        for seed in _seeds(args.seeds):
+            row = new_panel_diagnosis(seed, args.family, args.robots)
+            print("| " + " | ".join(f"{row[k]:.2f}" if isinstance(row[k], float) else str(row[k]) for k in keys)
+                  + " |", flush=True)
+        return
     if args.live_reachable:
         print("| seed | " + " | ".join(f"{shift} px" for shift in MOVES_PX) + " |")
         print("|---" * (len(MOVES_PX) + 1) + "|")
