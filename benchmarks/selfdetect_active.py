@@ -7,13 +7,15 @@ uniformly (``babbling="single"``), once from its own evidence (``babbling="activ
 ``thomas selfdetect`` (gap-permutation: no law, anytime-valid; it stays exact on active
 recordings, docs/selfdetect.md, Active babbling). Per recording:
 
-* ``all_self_s``: the time by which every one of the robot's seven markers is declared self
+* ``all_self_s_all``: the time by which every one of the robot's seven markers is declared self
   (the latest ``decided_at_s``); a marker never declared (never seen, or seen too little) makes it
-  infinite: censored at the recording's length, never dropped;
-* ``joints_right_s``: the first checkpoint (every ``--checkpoint`` seconds) at which, fitted on the
-  recording up to then, every self marker is declared and every (marker, joint) pair is right
-  against :data:`JOINT_TRUTH` (35 pairs); infinite if never;
-* ``pairs_right``: the share of the 35 pairs right on the whole recording.
+  infinite: censored, never dropped;
+* ``joints_right_s_all``: the first checkpoint (every ``--checkpoint`` seconds) at which, fitted
+  on the recording up to then, every self marker is declared and every (marker, joint) pair is
+  right against :data:`JOINT_TRUTH` (35 pairs), and they are still right on the whole recording;
+  infinite if never;
+* ``pairs_right_all``: the share of the 35 pairs right on the whole recording;
+* the same over the six markers other than the turret (``_six``, :data:`MARKER_SETS`).
 
 The summary gives the medians per policy, the paired ratio of medians (active / random) with a
 percentile bootstrap interval over seeds (censored runs count as infinitely late), and how often
@@ -39,6 +41,10 @@ from thomas.selfdetect import SelfDetector
 
 #: Policies compared, as ``record_babbling(babbling=...)``.
 POLICIES = ("single", "active")
+#: Marker sets the times are measured over: all seven self markers (the goal), and the six
+#: other than the turret (it hides behind the arm unless the waist is near one end of its range,
+#: and neither policy declared it within 120 s on most development seeds).
+MARKER_SETS = {"all": tuple(JOINT_TRUTH), "six": tuple(m for m in JOINT_TRUTH if m != "turret")}
 #: Bootstrap resamples of the seeds.
 N_BOOTSTRAP = 2000
 #: Interval level of the bootstrap.
@@ -49,38 +55,48 @@ def _truncate(run, t_s: float) -> tuple[pd.DataFrame, pd.DataFrame]:
     return run.commands[run.commands["t"] <= t_s], run.tracks[run.tracks["t"] <= t_s]
 
 
-def _pairs_right(detector: SelfDetector, joints: list[str]) -> int:
+def _pairs_right(detector: SelfDetector, markers: tuple[str, ...], joints: list[str]) -> int:
     found = {r.feature: set(r.joints) for r in detector.results_ if r.decision == "self"}
-    return sum((j in truth) == (j in found.get(feature, set())) and (feature in found)
-               for feature, truth in JOINT_TRUTH.items() for j in joints)
+    return sum((j in JOINT_TRUTH[feature]) == (j in found.get(feature, set())) and (feature in found)
+               for feature in markers for j in joints)
+
+
+def _fit(commands, tracks, seed: int) -> SelfDetector:
+    detector = SelfDetector(test="gap-permutation", joints=True, estimate_delay=True, seed=seed)
+    return detector.fit(commands, tracks)
 
 
 def evaluate(run, seed: int, policy: str, checkpoint_s: float) -> dict:
-    """One recording's times (module docstring)."""
+    """One recording's times, for every marker set of :data:`MARKER_SETS` (module docstring)."""
     joints = sorted(set(run.commands["joint"]))
-    detector = SelfDetector(test="gap-permutation", joints=True, estimate_delay=True, seed=seed)
-    detector.fit(run.commands, run.tracks)
+    detector = _fit(run.commands, run.tracks, seed)
     decided = {r.feature: r.decided_at_s for r in detector.results_ if r.decision == "self"}
-    times = [decided.get(feature) for feature in JOINT_TRUTH]
-    all_self_s = max(times) if all(t is not None for t in times) else math.inf
-    false_self = sum(run.truth.get(r.feature) != "self" for r in detector.results_ if r.decision == "self")
-    n_pairs = len(JOINT_TRUTH) * len(joints)
-    pairs_right = _pairs_right(detector, joints)
-    joints_right_s = math.inf
-    if math.isfinite(all_self_s) and pairs_right == n_pairs:
-        t = checkpoint_s * math.ceil(all_self_s / checkpoint_s)
-        while t < run.duration_s:
-            prefix = SelfDetector(test="gap-permutation", joints=True, estimate_delay=True, seed=seed)
-            if _pairs_right(prefix.fit(*_truncate(run, t)), joints) == n_pairs:
-                joints_right_s = t
-                break
-            t += checkpoint_s
-        else:
-            joints_right_s = run.duration_s
+    row = {"seed": seed, "policy": policy,
+           "false_self": sum(run.truth.get(r.feature) != "self" for r in detector.results_ if r.decision == "self"),
+           "self_declared": sum(feature in decided for feature in JOINT_TRUTH)}
+    pending = {}
+    for name, markers in MARKER_SETS.items():
+        times = [decided.get(feature) for feature in markers]
+        row[f"all_self_s_{name}"] = max(times) if all(t is not None for t in times) else math.inf
+        n_pairs = len(markers) * len(joints)
+        row[f"pairs_right_{name}"] = _pairs_right(detector, markers, joints) / n_pairs
+        row[f"joints_right_s_{name}"] = math.inf
+        if math.isfinite(row[f"all_self_s_{name}"]) and row[f"pairs_right_{name}"] == 1.0:
+            pending[name] = checkpoint_s * math.ceil(row[f"all_self_s_{name}"] / checkpoint_s)
+    t = min(pending.values(), default=math.inf)
+    while pending and t < run.duration_s:
+        prefix = _fit(*_truncate(run, t), seed)
+        for name in [n for n, start in pending.items() if start <= t]:
+            markers = MARKER_SETS[name]
+            if _pairs_right(prefix, markers, joints) == len(markers) * len(joints):
+                row[f"joints_right_s_{name}"] = t
+                del pending[name]
+        t += checkpoint_s
+    for name in pending:  # right on the whole recording only
+        row[f"joints_right_s_{name}"] = run.duration_s
     counts = run.commands["joint"].value_counts()
-    return {"seed": seed, "policy": policy, "all_self_s": all_self_s, "joints_right_s": joints_right_s,
-            "pairs_right": pairs_right / n_pairs, "self_declared": sum(t is not None for t in times),
-            "false_self": false_self, **{f"n_{j}": int(counts.get(j, 0)) for j in joints}}
+    row.update({f"n_{j}": int(counts.get(j, 0)) for j in joints})
+    return row
 
 
 def _median(values: np.ndarray) -> float:
@@ -107,7 +123,7 @@ def summarise(frame: pd.DataFrame) -> pd.DataFrame:
     wide = frame.pivot(index="seed", columns="policy")
     rng = np.random.default_rng(0)
     rows = []
-    for measure in ("all_self_s", "joints_right_s"):
+    for measure in [f"{m}_{name}" for name in MARKER_SETS for m in ("all_self_s", "joints_right_s")]:
         random, active = wide[measure]["single"].to_numpy(float), wide[measure]["active"].to_numpy(float)
         estimate, low, high = paired_ratio(active, random, rng)
         rows.append({
@@ -143,7 +159,8 @@ def main() -> None:
         frame = pd.DataFrame(rows)
         if args.out:
             frame.to_csv(args.out, index=False)
-    print(frame.groupby("policy")[["pairs_right", "self_declared", "false_self"]].mean().to_string())
+    columns = ["self_declared", "false_self"] + [f"pairs_right_{name}" for name in MARKER_SETS]
+    print(frame.groupby("policy")[columns].mean().to_string())
     print(summarise(frame).to_string(index=False, float_format=lambda v: f"{v:.2f}"))
 
 

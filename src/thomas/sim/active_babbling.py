@@ -40,18 +40,20 @@ commands of joints that move it give them)::
 
 Decided pairs of settled features, and features that never move, add nothing; a joint with
 nothing left adds nothing and is commanded only by the exploration share. The policy
-(:class:`EvidencePolicy`) draws the joint with probability ``eps / J + (1 - eps) v_j / sum v``
-(``eps`` = :data:`EXPLORATION_SHARE`).
+(:class:`EvidencePolicy`) draws the joint with probability ``eps / J + (1 - eps) w_j / sum w``,
+``w_j = v_j^beta`` (``eps`` = :data:`EXPLORATION_SHARE`, ``beta`` = :data:`PLAN_SHARPNESS`: a
+soft argmax, since a whole block draws from one plan).
 
 **Which target.** A feature can only be learnt from while it is in sight, and whether it is
 depends on where the joints are (a marker near the base hides behind the arm in most of its
 poses). Each joint's range is cut into :data:`TARGET_BINS` bins, and the evidence counts, per
 feature, the frames it was seen in while the joint's goal was in each bin (:meth:`ResponseEvidence.sight`).
 A bin's value is the progress still to be made on each feature (summed over all joints: a feature
-in sight can be learnt from with every later command) weighted by the chance of seeing it there;
-the target is drawn uniformly in a bin picked by that value above the least valuable bin's (what
-features seen everywhere add is the same in every bin), sharpened by :data:`TARGET_SHARPNESS`, and
-a share :data:`TARGET_EXPLORATION_SHARE` of targets is uniform over the whole range.
+in sight can be learnt from with every later command) weighted by the chance of seeing it there.
+The target is drawn uniformly over the bins worth at least :data:`TARGET_VALUE_SHARE` of the best
+one: where sight hardly depends on the joint that is the whole range (moves as large as random
+babbling's), where an unsettled feature is seen in one bin only it is that bin; a share
+:data:`TARGET_EXPLORATION_SHARE` of targets is uniform over the whole range.
 
 **Validity of the tests on an active recording.** The robot's choices react to what it saw, so
 the recording is not the i.i.d. joint sets that the tests' nulls assume unless the choice is
@@ -114,6 +116,9 @@ DECIDED_LOG_RATIO = 9.0
 SELF_LOG_RATIO = 40.0
 #: Share of each choice drawn uniformly over the joints.
 EXPLORATION_SHARE = 0.1
+#: Joints are drawn with probability proportional to their value to this power (a soft argmax:
+#: a joint twice as valuable is drawn this power of 2 times as often).
+PLAN_SHARPNESS = 3.0
 #: Moved: net displacement above JITTER_FACTOR x the jitter of a difference of two positions.
 JITTER_FACTOR = 4.0
 #: ... and above this (pixels), whatever the jitter.
@@ -128,9 +133,10 @@ RATE_FLOOR = 1e-3
 TARGET_BINS = 5
 #: Share of each target drawn uniformly over the joint's whole range.
 TARGET_EXPLORATION_SHARE = 0.2
-#: The target's bin is drawn with probability proportional to its value to this power (a soft
-#: argmax: a bin twice as valuable is picked this power of 2 times as often).
-TARGET_SHARPNESS = 4.0
+#: The target is drawn uniformly over the bins worth at least this share of the best bin (all
+#: of them where sight hardly depends on the joint: a uniform target, a move as large as random
+#: babbling's; one bin where an unsettled feature is seen only there).
+TARGET_VALUE_SHARE = 0.5
 
 
 def _kl_bernoulli(a: np.ndarray, b: np.ndarray) -> np.ndarray:
@@ -363,14 +369,19 @@ class EvidencePolicy(BabblingPolicy):
     ----------
     exploration : float
         Share of the choice spread uniformly over the joints, in [0, 1].
+    sharpness : float
+        Joints in proportion to their value to this power (>= 0; 0: uniform).
     """
 
     name = "evidence"
 
-    def __init__(self, *, exploration: float = EXPLORATION_SHARE) -> None:
+    def __init__(self, *, exploration: float = EXPLORATION_SHARE, sharpness: float = PLAN_SHARPNESS) -> None:
         if not 0.0 <= exploration <= 1.0:
             raise ValueError(f"exploration must be in [0, 1], got {exploration}")
+        if not sharpness >= 0.0:
+            raise ValueError(f"sharpness must be >= 0, got {sharpness}")
         self.exploration = exploration
+        self.sharpness = sharpness
 
     def probabilities(self, evidence: ResponseEvidence) -> np.ndarray:
         value = evidence.value()
@@ -378,7 +389,8 @@ class EvidencePolicy(BabblingPolicy):
         total = float(value.sum())
         if not total > 0:
             return np.full(n, 1.0 / n)
-        return self.exploration / n + (1.0 - self.exploration) * value / total
+        weight = (value / value.max()) ** self.sharpness
+        return self.exploration / n + (1.0 - self.exploration) * weight / weight.sum()
 
 
 #: Babbling policies by name.
@@ -447,10 +459,10 @@ class ActiveBabbler(Babbler):
 
     def next_command(self, t_command: float) -> tuple[np.ndarray, np.ndarray]:
         """Command ``self.next_index``: its joint (one-hot, shape (n_joints,)), drawn from the current
-        block's plan, and the new goal (rad): the joint's target drawn uniformly in a bin of its
-        range picked with probability proportional to the bin's :meth:`ResponseEvidence.target_value`
-        above the least valuable bin's, to the power :data:`TARGET_SHARPNESS` (a share
-        :data:`TARGET_EXPLORATION_SHARE` uniformly over the whole range)."""
+        block's plan, and the new goal (rad): the joint's target drawn uniformly over the bins of
+        its range worth at least :data:`TARGET_VALUE_SHARE` of the best one
+        (:meth:`ResponseEvidence.target_value`; a share :data:`TARGET_EXPLORATION_SHARE` uniformly
+        over the whole range)."""
         index = self.next_index
         n = len(self.joints)
         joint = int(self.policy_rng.choice(n, p=self._probabilities))
@@ -467,12 +479,11 @@ class ActiveBabbler(Babbler):
     def _target(self, joint: int) -> float:
         low, high = self.low[joint], self.high[joint]
         value = self.evidence.target_value(joint) if self.choose_targets else np.zeros(TARGET_BINS)
-        excess = value - value.min()  # what features seen everywhere add is the same in every bin
-        if not excess.max() > 0 or self.rng.random() < TARGET_EXPLORATION_SHARE:
+        if not value.max(initial=0.0) > 0 or self.rng.random() < TARGET_EXPLORATION_SHARE:
             return float(self.rng.uniform(low, high))
-        weight = (excess / excess.max()) ** TARGET_SHARPNESS
+        good = np.flatnonzero(value >= TARGET_VALUE_SHARE * value.max())
         width = (high - low) / TARGET_BINS
-        where = int(self.rng.choice(TARGET_BINS, p=weight / weight.sum()))
+        where = int(good[self.rng.integers(good.size)])
         return float(low + width * (where + self.rng.random()))
 
     def observe(self, t_s: float, detections: dict[str, tuple[float, float]]) -> None:
