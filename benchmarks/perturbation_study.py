@@ -8,10 +8,15 @@ self-detection") and writes the study folder::
     python benchmarks/perturbation_study.py --analyse-only         # analysis of recorded runs
 
 Sweeps go to ``runs/perturbation/{sweep,move,delay}`` (git-ignored); the analysis
-(:func:`thomas.experiments.control_flags.analyse_control_study`) writes ``flags.csv``, the per-run
-tables, ``report.md`` and figures to ``docs/study/selfdetect-control``. The same runs from the
-command line (spelled differently -- e.g. ``memory=window`` explicit -- so their config ids may
-differ from the script's)::
+(:func:`thomas.analysis.control_study.analyse_control_study`) writes ``flags.csv``, the per-run
+tables, ``report.md`` and figures to ``docs/study/selfdetect-control``. The analysis alone, from
+the command line::
+
+    thomas phase control-study runs/perturbation/sweep runs/perturbation/move \\
+        runs/perturbation/delay --out docs/study/selfdetect-control
+
+The same runs from the command line (spelled differently -- e.g. ``memory=window`` explicit --
+so their config ids may differ from the script's)::
 
     thomas sweep run selfdetect_coupling_sweep --out runs/cli/sweep --seeds 30 \\
         --grid window_s=20.0,40.0,60.0
@@ -75,11 +80,12 @@ def main() -> None:
                   f"{len(result.failures)} failed, {time.perf_counter() - start:.0f} s", flush=True)
         tables[name] = collect_results(folder)
 
-    from thomas.experiments.control_flags import analyse_control_study
+    from thomas.analysis.control_study import write_control_study
+    from thomas.experiments.control_flags import analyse_selfdetect_control_study
 
     start = time.perf_counter()
-    study = analyse_control_study(tables["sweep"], tables["move"], tables["delay"], seed=0)
-    study.write(args.out)
+    study = analyse_selfdetect_control_study(tables["sweep"], tables["move"], tables["delay"], seed=0)
+    write_control_study(study, args.out)
     print(f"analysis: {time.perf_counter() - start:.0f} s -> {args.out}")
     print(study.flags.to_string(index=False))
 

@@ -15,7 +15,7 @@ import pandas as pd
 import pytest
 
 from thomas.errors import InputError
-from thomas.experiments.control_flags import (
+from thomas.analysis.control_response import (
     fall_time,
     half_recovery_time,
     loop_area,
@@ -275,9 +275,11 @@ def _built_move(perturbation=None, n_seeds=6):
 @pytest.mark.slow
 def test_study_statistics_on_built_tables():
     from thomas.analysis.catastrophe import GILMORE_FLAGS
-    from thomas.experiments.control_flags import DEFAULT_LOOP_GRID, analyse_control_study
+    from thomas.analysis.control_response import DEFAULT_LOOP_GRID
+    from thomas.experiments.control_flags import analyse_selfdetect_control_study
 
-    study = analyse_control_study(_built_sweep(), _built_move(), _built_move("delay"), seed=0)
+    study = analyse_selfdetect_control_study(_built_sweep(), _built_move(), _built_move("delay"),
+                                             seed=0)
     loops = study.loops.set_index(["memory", "measure", "x"])
     # absorbing decision: down = 1 everywhere, up = 0 up to q = 0.4 -> grid points <= 0.4 count
     expected = np.mean(DEFAULT_LOOP_GRID <= 0.4 + 1e-12)

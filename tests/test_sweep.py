@@ -462,3 +462,42 @@ def test_sigterm_before_any_record_stops_the_workers_and_leaves_nothing_behind(t
     assert process.returncode == 128 + signal.SIGTERM
     assert time.monotonic() - started < 30  # the run in flight was not waited for
     assert not out.exists()
+
+
+def test_the_reaper_finds_the_holders_of_the_dead_sweeps_session_only(tmp_path):
+    """The reaper (a plain script) kills processes with a file open in the Ray session of the
+    sweep that died (session_<date>_<its pid>), not those of a newer sweep's session."""
+    import subprocess
+    import sys
+
+    from thomas.experiments.sweep import reaper
+
+    folder = tmp_path / ".ray"
+    dead, newer = folder / "session_2026_4242", folder / "session_2026_5151"
+    for session in (dead, newer):
+        session.mkdir(parents=True)
+        (session / "log").write_text("")
+    holding = "import sys, time; f = open(sys.argv[1]); print('open', flush=True); time.sleep(60)"
+    processes = [subprocess.Popen([sys.executable, "-c", holding, str(s / "log")], stdout=subprocess.PIPE,
+                                  text=True) for s in (dead, newer)]
+    try:
+        for process in processes:
+            assert process.stdout.readline().strip() == "open"
+        found = set(reaper.holders(str(folder), 4242))
+        assert processes[0].pid in found and processes[1].pid not in found
+    finally:
+        for process in processes:
+            process.kill()
+            process.wait()
+
+
+def test_the_reaper_starts_as_a_script_without_importing_thomas(tmp_path):
+    import subprocess
+    import sys
+
+    from thomas.experiments.sweep import reaper
+
+    code = subprocess.run([sys.executable, "-I", "-X", "importtime", reaper.__file__, "1", str(tmp_path),
+                           "0.01", "0"], capture_output=True, text=True, timeout=30)
+    assert code.returncode == 0, code.stderr  # parent pid 1 is not ours: it reaps at once and stops
+    assert "thomas" not in code.stderr and "numpy" not in code.stderr

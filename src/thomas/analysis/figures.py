@@ -1,4 +1,5 @@
-"""Figures of the phase analysis: curves with their fitted jumps, and the onset distribution.
+"""Figures of the phase analysis: curves with their fitted jumps, and the onset distribution; the
+figures of a control study (:func:`plot_control_study`).
 
 Every figure is drawn from saved results (a curves table and the :class:`~thomas.analysis.phase.
 RunPhase` records or their table) and written atomically (temporary file + rename). matplotlib
@@ -16,7 +17,7 @@ import pandas as pd
 from thomas.analysis.curves import DEFAULT_METRIC, RUN_COLUMN, STEP_COLUMN
 from thomas.io.atomic import save_figure
 
-__all__ = ["plot_phase_runs"]
+__all__ = ["plot_phase_runs", "plot_control_study"]
 
 MAX_PANELS = 12
 """Runs drawn in the per-run panel figure (transitions first)."""
@@ -89,3 +90,82 @@ def plot_phase_runs(
         axis.set_visible(False)
     figure.tight_layout()
     return save_figure(figure, path)
+
+
+def plot_control_study(study) -> dict:
+    """A :class:`~thomas.analysis.control_study.ControlStudy`'s figures: ``hysteresis``, ``move`` and (when a switch threshold is known)
+    ``recovery``.
+
+    Returns
+    -------
+    dict of str to matplotlib.figure.Figure
+    """
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    figures = {}
+    sweep = study.curves["sweep"]
+    memories = list(dict.fromkeys(sweep["memory"]))
+    fig, axes = plt.subplots(2, len(memories), figsize=(3.2 * len(memories), 5.6), squeeze=False)
+    for k, memory in enumerate(memories):
+        part = sweep[sweep["memory"] == memory]
+        for branch, style in (("up", "-"), ("down", "--")):
+            b = part[part["branch"] == branch]
+            axes[0, k].plot(b["q"], b["mi_bits"], style, label=f"{branch} vs q")
+            axes[0, k].plot(b["q_window"], b["mi_bits"], style, alpha=0.5,
+                            label=f"{branch} vs q in memory")
+            axes[1, k].plot(b["q"], b["decision"], style, label=branch)
+        axes[0, k].set_title(memory)
+        axes[1, k].set_xlabel("coupling q")
+    axes[0, 0].set_ylabel("median I(M;D), bits")
+    axes[1, 0].set_ylabel("median decision (1 = self)")
+    axes[0, 0].legend(fontsize=6)
+    fig.tight_layout()
+    figures["hysteresis"] = fig
+
+    protocol = study.protocol
+    move = study.curves["move"]
+    memories = list(dict.fromkeys(move["memory"]))
+    fig, axes = plt.subplots(2, len(memories), figsize=(4.5 * len(memories), 5.6), squeeze=False)
+    for k, memory in enumerate(memories):
+        part = move[move["memory"] == memory]
+        for coupling, chunk in part.groupby("config.coupling"):
+            axes[0, k].plot(chunk["t_s"], chunk["mi_bits"], label=f"q0 = {coupling:g}")
+            axes[1, k].plot(chunk["t_s"], chunk["decision"], label=f"q0 = {coupling:g}")
+        for ax in axes[:, k]:
+            ax.axvspan(protocol.t0_s, protocol.t1_s, color="0.9")
+        axes[0, k].set_title(f"{memory}: moved to the other arm in "
+                             f"[{protocol.t0_s:g}, {protocol.t1_s:g}) s")
+        axes[1, k].set_xlabel("t (s)")
+    axes[0, 0].set_ylabel("mean I(M;D), bits")
+    axes[1, 0].set_ylabel("fraction of runs 'self'")
+    axes[0, 0].legend(fontsize=6)
+    fig.tight_layout()
+    figures["move"] = fig
+
+    window = protocol.window_s
+    label = study.window_label
+    recovery = study.recovery
+    recovery = recovery[(recovery["memory"] == label) & (recovery["coupling"] > 0)]
+    q_star = float(np.nanmedian(study.switches[study.switches["memory"] == label]["q_up"]))
+    if len(recovery) and np.isfinite(q_star):
+        fig, ax = plt.subplots(figsize=(5.5, 4))
+        levels = np.array(sorted(recovery["coupling"].unique()))
+        for column, marker, text in (("tau_off_s", "v", "to 'not self' after the move"),
+                                     ("tau_on_s", "^", "back to 'self' after the return"),
+                                     ("half_recovery_s", "o", "MI half recovered")):
+            medians = recovery.groupby("coupling")[column].median().reindex(levels)
+            ax.plot(levels, medians, marker, label=text)
+        q = np.linspace(q_star, 1.0, 100)
+        ax.plot(q, window * (1 - q_star / q), ":", color="C0", label="W (1 - q*/q0)")
+        ax.plot(q, window * q_star / q, ":", color="C1", label="W q*/q0")
+        ax.axvline(q_star, color="0.6", lw=0.8)
+        ax.set_xlabel("coupling q0")
+        ax.set_ylabel("median time (s)")
+        ax.set_title(f"{label}: recovery after the move (q* = {q_star:.2f})")
+        ax.legend(fontsize=7)
+        fig.tight_layout()
+        figures["recovery"] = fig
+    return figures

@@ -3,6 +3,8 @@ trajectories."""
 
 from __future__ import annotations
 
+from pathlib import Path
+
 import typer
 from rich.console import Console
 from rich.text import Text
@@ -11,6 +13,9 @@ from thomas.cli import app, console, err_console, reports_input_errors
 from thomas.cli.options import _check_number, _check_output_file, _check_output_folder, _check_seed, _output_folder
 from thomas.errors import InputError
 from thomas.params import Integer, check
+
+CONTROL_STUDY_COLUMNS = ("seed", "t_s", "mi_bits", "decision")
+"""Columns every sweep of the self-detection control study has (``phase control-study``)."""
 
 phase_app = typer.Typer(help="Phase transitions in learning trajectories.", no_args_is_help=True)
 app.add_typer(phase_app, name="phase")
@@ -114,3 +119,60 @@ def phase_study(
             raise
         raise InputError(str(error), path=source) from None
     console.print(f"report: {report}", markup=False, highlight=False)
+
+
+@phase_app.command("control-study")
+@reports_input_errors
+def phase_control_study(
+    sweep: str = typer.Argument(..., help="The selfdetect_coupling_sweep sweep: folder or results "
+                                "file (.parquet/.csv)."),
+    move: str = typer.Argument(..., help="The selfdetect_move sweep with perturbation=move."),
+    delay: str = typer.Argument(..., help="The selfdetect_move sweep with perturbation=delay."),
+    out: str = typer.Option(..., "--out", "-o", help="Folder for flags.csv, the tables, figures "
+                            "and report.md."),
+    seed: int = typer.Option(0, "--seed", help="Seed of the dip-test jitter, surrogates and "
+                             "bootstrap."),
+    as_json: bool = typer.Option(False, "--json", help="Print the flags as JSON instead of a table."),
+) -> None:
+    """Gilmore's flags of the self-detection control experiment (docs/research-question.md)."""
+    from thomas.analysis.control_study import write_control_study
+    from thomas.analysis.study import load_sweep_results
+    from thomas.experiments.control_flags import analyse_selfdetect_control_study
+
+    _check_seed("--seed", seed)
+    _check_output_folder("--out", out)
+    tables = {}
+    for name, source in (("SWEEP", sweep), ("MOVE", move), ("DELAY", delay)):
+        if not Path(source).exists():
+            raise FileNotFoundError(2, "no such file", source)
+        tables[name] = load_sweep_results(source)
+        missing = [c for c in CONTROL_STUDY_COLUMNS if c not in tables[name].columns]
+        if missing:
+            raise InputError(f"not the results of a selfdetect sweep: no column {missing[0]!r}",
+                             path=source)
+    with err_console.status("analysing the control study"):
+        study = analyse_selfdetect_control_study(tables["SWEEP"], tables["MOVE"], tables["DELAY"],
+                                                 seed=seed)
+    with _output_folder(out) as folder:
+        written = write_control_study(study, folder)
+    flags = study.flags
+    if as_json:
+        import json
+
+        print(json.dumps({"flags": json.loads(flags.to_json(orient="records")),
+                          "files": {name: str(path) for name, path in written.items()}}))
+        return
+    from rich.table import Table
+
+    from thomas.io.markdown import markdown_cell
+
+    table = Table(title=Text(f"control study: {len(flags)} flag rows"))
+    for name in ("flag", "experiment", "memory", "measure", "value", "p", "evidence", "as predicted"):
+        table.add_column(name, overflow="fold")
+    for row in flags[flags["primary"]].itertuples(index=False):
+        table.add_row(*(Text(markdown_cell(value)) for value in (
+            row.flag, row.experiment, row.memory, row.measure, row.value, row.p_value,
+            row.evidence, row.as_predicted)))
+    console.print(table)
+    console.print(f"primary flags shown; all {len(flags)} rows: {written['flags']}; report: "
+                  f"{written['report']}", markup=False, highlight=False)
