@@ -4,7 +4,8 @@
 generated doorbell panel (``panel``) and wraps it with named accessors (:class:`World`);
 ``camera`` renders, projects and tests the line of sight; ``push`` and ``kinematics`` execute
 behaviour vectors; ``audio`` is the microphone and buzzer detector; ``babbling`` the
-motor-babbling process (schedules, moves); ``markers`` the colour palette and roles;
+motor-babbling process (schedules, moves) and ``active_babbling`` a babbler that picks its
+commands from its own evidence; ``markers`` the colour palette and roles;
 ``realistic_panel``, ``lookalike``, ``texture`` and ``lighting`` the ``realistic`` panel family
 and its parts; ``gallery`` renders a family's panels; ``robot_model`` loads another body (any
 MJCF arm with hinge joints) in place of the robot's arm.  The
