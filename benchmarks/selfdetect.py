@@ -22,7 +22,7 @@ import pandas as pd
 
 from thomas.information.mutual_information import contingency_table, mutual_information_table
 from thomas.information.significance import circular_shift_mi
-from thomas.selfdetect.detector import SelfDetector
+from thomas.selfdetect.estimator import SelfDetector
 from thomas.selfdetect.synthetic import synthetic_recording
 
 ALPHA = 0.05

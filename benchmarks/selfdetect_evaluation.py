@@ -25,7 +25,7 @@ import pandas as pd
 
 from thomas.experiments.babbling import record_babbling
 from thomas.selfdetect.delay import StoytchevClassifier
-from thomas.selfdetect.detector import SelfDetector
+from thomas.selfdetect.estimator import SelfDetector
 from thomas.selfdetect.schedule import UniformGaps
 from thomas.selfdetect.variables import DEFAULT_FALSE_MOVE_RATE, DEFAULT_WINDOW_S, MovementThreshold
 from thomas.sim.babbling import BABBLING_DESIGNS, MAX_GAP_S, MIN_GAP_S

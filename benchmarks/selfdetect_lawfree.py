@@ -30,7 +30,7 @@ import pandas as pd
 from scipy.stats import binomtest
 
 from thomas.selfdetect import SelfDetector, ShiftedExponentialGaps, UniformGaps, synthetic_recording
-from thomas.selfdetect.detector import GapPermutationTest
+from thomas.selfdetect.tests import GapPermutationTest
 
 ALPHA = 0.05
 LAWS = (
@@ -51,9 +51,9 @@ def recording_for(seed: int, babbling: str, *, with_self: bool = True):
     law = ACCURACY_LAWS[int(rng.integers(len(ACCURACY_LAWS)))] if with_self else LAWS[seed % len(LAWS)]
     if with_self:
         return synthetic_recording(seed, n_arm=int(rng.integers(5, 7)), n_hand=1, n_other_robot=3,
-                                   n_other_agent=1, n_static=2, n_drift=2, schedule=law, babbling=babbling)
+                                   n_other_agent=1, n_static=2, n_drift=2, law=law, babbling=babbling)
     return synthetic_recording(seed, n_arm=0, n_hand=0, n_other_robot=4, n_other_agent=2, n_static=2,
-                               n_drift=2, schedule=law, babbling=babbling)
+                               n_drift=2, law=law, babbling=babbling)
 
 
 def detector_for(test: str, recording, *, joints: bool, block_gaps: int | None = None) -> SelfDetector:

@@ -32,7 +32,8 @@ import pandas as pd
 from scipy.stats import binomtest
 
 from thomas.selfdetect import LookSchedule, MovementThreshold, SelfDetector, UniformGaps, synthetic_recording
-from thomas.selfdetect.detector import CircularShiftTest, frames_from_tables
+from thomas.selfdetect.estimator import frames_from_tables
+from thomas.selfdetect.tests import CircularShiftTest
 
 ALPHA = 0.05
 FAMILIES = ("uniform", "exponential")
@@ -47,8 +48,8 @@ def recording_for(seed: int, family: str, *, with_self: bool = True):
     n_joints = int(rng.integers(3, 7))
     schedule = UniformGaps(0.8, 2.5) if family == "uniform" else None
     if with_self:
-        return synthetic_recording(seed, n_arm=n_joints, schedule=schedule)
-    return synthetic_recording(seed, n_arm=0, n_hand=0, n_other_robot=4, n_other_agent=2, schedule=schedule)
+        return synthetic_recording(seed, n_arm=n_joints, law=schedule)
+    return synthetic_recording(seed, n_arm=0, n_hand=0, n_other_robot=4, n_other_agent=2, law=schedule)
 
 
 def detector_for(method: str, recording, *, joints: bool) -> SelfDetector:

@@ -45,7 +45,7 @@ def test_reads_joint_states_and_points(tmp_path):
     assert commands["t"].tolist() == pytest.approx([0.2, 0.2, 0.7, 0.7])
     assert len(tracks) == 60 and set(tracks["feature"]) == {"a", "b"}
     again = load_recording(bag)
-    assert len(again[1]) == 60
+    assert len(again.tracks) == 60
 
 
 def test_missing_topic_is_named(tmp_path):

@@ -8,13 +8,8 @@ from thomas.selfdetect.delay import StoytchevClassifier, efferent_afferent_delay
 from scipy.stats import binomtest
 
 from thomas.errors import InputError
-from thomas.selfdetect.detector import (
-    TESTS,
-    LookSchedule,
-    SelfDetector,
-    frames_from_tables,
-    make_test,
-)
+from thomas.selfdetect import TESTS, LookSchedule, SelfDetector, make_test
+from thomas.selfdetect.estimator import frames_from_tables
 from thomas.selfdetect.synthetic import DELAY_JITTER_S, REACH_DISTANCE_RANGE_PX, REACH_DURATION_RANGE_S, synthetic_recording
 from thomas.selfdetect.variables import (
     DelayBinning,
@@ -352,7 +347,7 @@ def _hand_variables(moved, delay_bin, n_bins):
 def test_circular_shift_test_counts_frames_in_delay_bin_zero():
     from sklearn.metrics import mutual_info_score
 
-    from thomas.selfdetect.detector import CircularShiftTest
+    from thomas.selfdetect.tests import CircularShiftTest
 
     rng = np.random.default_rng(5)
     delay_bin = rng.integers(0, 3, size=200)
@@ -369,7 +364,7 @@ def test_circular_shift_test_counts_frames_in_delay_bin_zero():
 def test_g_test_default_has_no_williams_correction():
     import scipy.stats
 
-    from thomas.selfdetect.detector import GTest
+    from thomas.selfdetect.tests import GTest
 
     moved = np.array([1, 0, 0, 1, 1, 0, 0, 0, 1, 0, 1, 1, 0, 0, 0, 1, 0, 0, 1, 0] * 3, dtype=bool)
     delay_bin = np.array([0, 1, 2, 0, 0, 1, 2, 2, 1, 0, 0, 2, 1, 1, 2, 0, 2, 1, 1, 2] * 3)
@@ -427,7 +422,7 @@ def test_delay_binning_refuses_more_bins_than_the_bound(cap_s):
 
 
 def test_cluster_quantile_outside_the_unit_interval_is_refused():
-    from thomas.selfdetect.detector import CircularShiftTest
+    from thomas.selfdetect.tests import CircularShiftTest
 
     with pytest.raises(InputError, match="cluster_quantile must be in"):
         CircularShiftTest(cluster_quantile=1.0)
@@ -437,13 +432,13 @@ def test_cluster_quantile_outside_the_unit_interval_is_refused():
 def test_declustered_tail_and_stream_within_alpha_without_self_features():
     """The declustered p-values are calibrated far in the tail (where the stream's looks test) and
     the look-based stream stays within alpha."""
-    from thomas.selfdetect.detector import CircularShiftTest
+    from thomas.selfdetect.tests import CircularShiftTest
     from thomas.selfdetect.schedule import UniformGaps
 
     declustered, stream = [], []
     for seed in range(60):
         recording = synthetic_recording(
-            9100 + seed, n_arm=0, n_hand=0, n_other_robot=4, n_other_agent=2, schedule=UniformGaps(0.8, 2.5)
+            9100 + seed, n_arm=0, n_hand=0, n_other_robot=4, n_other_agent=2, law=UniformGaps(0.8, 2.5)
         )
         detector = SelfDetector(test=CircularShiftTest(), estimate_delay=False, joints=False)
         detector.fit(recording.commands, recording.tracks)

@@ -12,7 +12,8 @@ from scipy.stats import binom
 
 from thomas.errors import InputError
 from thomas.selfdetect import SelfDetector, synthetic_recording
-from thomas.selfdetect.detector import GapPermutationTest, frames_from_tables
+from thomas.selfdetect.estimator import frames_from_tables
+from thomas.selfdetect.tests import GapPermutationTest
 from thomas.selfdetect.gap_permutation import GapPermutationBetting
 
 

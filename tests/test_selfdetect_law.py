@@ -105,7 +105,7 @@ test_ks_property_more_examples = pytest.mark.slow(_ks(400))
 @pytest.mark.parametrize("text", ["uniform:0.08,0.25", "uniform:1,1", "uniform:1e-300,1e-299",
                                   "shifted-exponential:0.01,0.01", "uniform:800,2500"])
 def test_the_fuzz_campaign_laws_are_refused_by_the_detector(text):
-    recording = synthetic_recording(4, duration_s=20.0, fps=20.0, schedule=UniformGaps(0.87, 2.23))
+    recording = synthetic_recording(4, duration_s=20.0, fps=20.0, law=UniformGaps(0.87, 2.23))
     detector = SelfDetector(test="schedule-redraw", law=parse_law(text), joints=False, estimate_delay=False)
     with pytest.raises(InputError) as caught:
         detector.fit(recording.commands, recording.tracks)
@@ -121,7 +121,7 @@ def test_clock_tolerance_is_at_least_a_frame():
 @pytest.fixture(scope="module")
 def recording_files(tmp_path_factory):
     folder = tmp_path_factory.mktemp("law")
-    recording = synthetic_recording(5, duration_s=30.0, fps=20.0, schedule=UniformGaps(0.87, 2.23))
+    recording = synthetic_recording(5, duration_s=30.0, fps=20.0, law=UniformGaps(0.87, 2.23))
     recording.commands.to_csv(folder / "commands.csv", index=False)
     recording.tracks.to_csv(folder / "tracks.csv", index=False)
     return folder
@@ -133,7 +133,7 @@ def recording_files(tmp_path_factory):
     ("uniform:800,2500", "outside this law's gaps"),
     ("uniform:2", "uniform:MIN,MAX"),
     ("uniform:2,1", "min_s <= max_s"),
-    ("uniform:-1,1", "positive"),
+    ("uniform:-1,1", "must be a finite number > 0, got -1.0"),
 ])
 def test_cli_refuses_a_contradicted_or_malformed_law_naming_the_option(recording_files, text, message):
     result = runner.invoke(app, ["selfdetect", str(recording_files / "commands.csv"),

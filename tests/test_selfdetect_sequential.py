@@ -10,7 +10,7 @@ from scipy.stats import binomtest, ks_2samp
 from estimator_checks import check_estimator_protocol
 from thomas.errors import InputError
 from thomas.selfdetect import SelfDetector, ShiftedExponentialGaps, UniformGaps, synthetic_recording
-from thomas.selfdetect.detector import frames_from_tables
+from thomas.selfdetect.estimator import frames_from_tables
 from thomas.selfdetect.joints import joint_p_values
 from thomas.selfdetect.schedule import EmpiricalGaps
 from thomas.selfdetect.sequential import RedrawBetting
@@ -113,7 +113,7 @@ def test_any_false_self_within_alpha_long():
         rng = np.random.default_rng(seed)
         recording = null_recording(
             5000 + seed, duration_s=float(rng.uniform(60, 120)), fps=float(rng.uniform(15, 40)),
-            schedule=UniformGaps(0.8, 2.5) if seed % 2 else None,
+            law=UniformGaps(0.8, 2.5) if seed % 2 else None,
         )
         detector = SelfDetector(test="schedule-redraw", law=recording.law, estimate_delay=False, joints=False)
         detector.fit(recording.commands, recording.tracks)
@@ -123,7 +123,7 @@ def test_any_false_self_within_alpha_long():
 
 
 def test_true_law_decides_self_features_early_and_stream_agrees():
-    recording = synthetic_recording(21, duration_s=60.0, fps=20.0, schedule=UniformGaps(0.8, 2.5))
+    recording = synthetic_recording(21, duration_s=60.0, fps=20.0, law=UniformGaps(0.8, 2.5))
     batch = SelfDetector(test="schedule-redraw", law=recording.law, estimate_delay=False, joints=False)
     batch.fit(recording.commands, recording.tracks)
     decided = {r.feature: r for r in batch.results_ if r.decision == "self"}
@@ -164,10 +164,10 @@ def test_commands_and_tracks_that_never_overlap_are_an_error():
 @pytest.mark.parametrize(
     "table, column, value, message",
     [
-        ("tracks", "x", np.nan, r"tracks table, row 4, column 'x'.*not a finite number"),
-        ("tracks", "y", np.inf, r"tracks table, row 4, column 'y'.*not a finite number"),
+        ("tracks", "x", np.nan, r"tracks table, row 4, column 'x'.*value must be finite, got 'nan'"),
+        ("tracks", "y", np.inf, r"tracks table, row 4, column 'y'.*value must be finite, got 'inf'"),
         ("tracks", "t", -0.5, r"tracks table, row 4, column 't'.*negative time"),
-        ("commands", "t", np.nan, r"commands table, row 4, column 't'.*not a finite number"),
+        ("commands", "t", np.nan, r"commands table, row 4, column 't'.*value must be finite, got 'nan'"),
         ("commands", "t", -1.0, r"commands table, row 4, column 't'.*negative time"),
     ],
 )
@@ -197,13 +197,13 @@ def test_one_track_row_on_another_clock_is_refused_not_absorbed():
 @pytest.mark.parametrize("alpha", [0.0, 1.0, -0.1, 2.0, float("nan")])
 def test_alpha_outside_the_unit_interval_is_an_error(alpha):
     recording = synthetic_recording(4, duration_s=20.0, fps=10.0)
-    with pytest.raises(InputError, match="alpha must be in"):
+    with pytest.raises(InputError, match=r"alpha: must be a finite number in \(0, 1\)"):
         SelfDetector(alpha=alpha).fit(recording.commands, recording.tracks)
 
 
 def test_unknown_test_is_an_error():
     recording = synthetic_recording(4, duration_s=20.0, fps=10.0)
-    with pytest.raises(InputError, match="unknown test 'bogus'"):
+    with pytest.raises(InputError, match="test: must be one of gap-permutation, .*got 'bogus'"):
         SelfDetector(test="bogus").fit(recording.commands, recording.tracks)
 
 
@@ -258,7 +258,7 @@ def test_constructor_does_not_validate_and_fit_does():
     recording = synthetic_recording(5, duration_s=20.0, fps=10.0)
     with pytest.raises(InputError, match="alpha"):
         detector.fit(recording.commands, recording.tracks)
-    with pytest.raises(InputError, match="no parameter 'bogus'"):
+    with pytest.raises(ValueError, match="Invalid parameter 'bogus'"):  # scikit-learn's check
         detector.set_params(bogus=1)
 
 
@@ -315,7 +315,7 @@ def test_weak_marker_at_a_high_frame_rate_is_declared_with_m_on_a_fixed_time_sca
     frames, below the per-frame threshold, so the per-frame M never declared it; M over 0.1 s does."""
     from thomas.selfdetect import MovementThreshold
 
-    recording = synthetic_recording(40038, n_arm=6, schedule=UniformGaps(0.8, 2.5))
+    recording = synthetic_recording(40038, n_arm=6, law=UniformGaps(0.8, 2.5))
     assert recording.fps > 55
     decided = {}
     for window_s in (0.0, 0.1):

@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 from thomas.selfdetect import SelfDetector, synthetic_recording
-from thomas.selfdetect.detector import _GrowingGrid, frames_from_tables
+from thomas.selfdetect.estimator import _GrowingGrid, frames_from_tables
 from thomas.selfdetect.sequential import KEEP_MARGIN_S, REFRESH_WINDOW_S
 
 FPS = 10.0

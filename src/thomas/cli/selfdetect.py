@@ -140,8 +140,7 @@ def selfdetect(
 
     With a video (.mp4, .mkv, .avi, ...) or an MCAP / bag image topic as the second argument:
     which image regions are the robot (docs/selfdetect.md, self/other segmentation from video)."""
-    from thomas.selfdetect.detector import SelfDetector, make_test
-    from thomas.selfdetect.recording import load_recording
+    from thomas.selfdetect import SelfDetector, load_recording
     from thomas.selfdetect.variables import DelayBinning
 
     if test not in _SELFDETECT_TESTS:
@@ -191,23 +190,17 @@ def selfdetect(
         binning = DelayBinning(bin_width_s=bin_width, cap_s=cap)
     except ValueError as error:
         raise InputError(f"bad delay binning: {error}") from None
-    command_table, track_table = load_recording(
-        commands, tracks, commands_topic=commands_topic, tracks_topic=tracks_topic
-    )
+    recording = load_recording(commands, tracks, commands_topic=commands_topic, tracks_topic=tracks_topic)
     if schedule_law is not None:  # a law the recording contradicts would make everything "self"
         from thomas.selfdetect.schedule import clock_tolerance_s
 
-        schedule_law.check_gaps(command_table["t"].to_numpy(dtype=float), option="--law",
-                                tolerance_s=clock_tolerance_s(track_table["t"].to_numpy(dtype=float)))
-    # The test gets its own seed: passing `seed` both to the detector and as a test option
-    # collided (issue 13), so schedule redraws are seeded on an explicit test instance.
-    test_instance = make_test(test, seed=seed, law=schedule_law) if test == "schedule-redraw" else test
-    detector = SelfDetector(
-        test=test_instance, alpha=alpha, correction=correction, binning=binning, seed=seed
-    )
-    _warn_on_time_unit(track_table["t"].to_numpy(dtype=float), binning, path=tracks or commands)
+        schedule_law.check_gaps(recording.commands["t"].to_numpy(dtype=float), option="--law",
+                                tolerance_s=clock_tolerance_s(recording.tracks["t"].to_numpy(dtype=float)))
+    detector = SelfDetector(test=test, law=schedule_law, alpha=alpha, correction=correction, binning=binning,
+                            seed=seed)
+    _warn_on_time_unit(recording.tracks["t"].to_numpy(dtype=float), binning, path=tracks or commands)
     try:
-        detector.fit(command_table, track_table)
+        detector.fit(recording)
     except InputError as error:  # a check of the whole recording names both of its files
         raise error.located(path=commands if tracks is None else f"{commands} + {tracks}") from None
     except ValueError as error:  # e.g. two detections of one feature in one frame
@@ -268,7 +261,7 @@ def babble(
     from pathlib import Path
 
     from thomas.experiments.babbling import record_babbling
-    from thomas.selfdetect.detector import SelfDetector, make_test
+    from thomas.selfdetect import SelfDetector
 
     if tracking not in ("image", "projected"):
         raise InputError(f"unknown --tracking {tracking!r}; choose image or projected")
@@ -302,23 +295,13 @@ def babble(
                               mcap_path=folder / "babbling.mcap", progress=not as_json, frame_hook=hook,
                               robot=robot_model)
         commands_path, tracks_path = run.write_csv(folder)
-    test_instance = test
-    if test == "schedule-redraw":
-        from thomas.selfdetect.schedule import UniformGaps
-        from thomas.sim.babbling import MAX_GAP_S, MIN_GAP_S
-
-        # the robot knows the law it babbles by: gaps uniform on [MIN_GAP_S, MAX_GAP_S]
-        test_instance = make_test(
-            test, law=UniformGaps(MIN_GAP_S, MAX_GAP_S), seed=seed
-        )
-    detector = SelfDetector(test=test_instance, alpha=alpha, seed=seed).fit(run.commands, run.tracks)
+    # the robot knows the law it babbles by: it is stored with the run
+    detector = SelfDetector(test=test, law=run.law, alpha=alpha, seed=seed).fit(run)
     _selfdetect_report(
         detector,
         as_json=as_json,
         source={"commands": str(commands_path), "tracks": str(tracks_path), "truth": run.truth},
     )
     if not as_json:
-        right = sum(
-            (r.decision == "self") == (run.truth.get(r.feature) == "self") for r in detector.results_
-        )
+        right = sum(bool(row["correct"]) for row in run.score(detector.results_))
         console.print(f"{right}/{len(detector.results_)} features classified as the ground truth says")

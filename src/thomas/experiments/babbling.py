@@ -24,7 +24,6 @@ from __future__ import annotations
 
 import os
 from dataclasses import dataclass
-from pathlib import Path
 
 import numpy as np
 import pandas as pd
@@ -35,10 +34,10 @@ from thomas.sim.babbling import (
     ROBOT_BABBLE_HIGH,
     ROBOT_BABBLE_LOW,
     Babbler,
-    draw_command_times,
 )
+from thomas.selfdetect.recording import Recording
+from thomas.selfdetect.schedule import UniformGaps
 from thomas.sim.world import JOINTS
-from thomas.io.atomic import write_csv_atomic
 
 #: Tracking modes of :func:`record_babbling` and the env observation each one steps with.
 TRACKING_OBS_TYPES = {"image": "rgb", "projected": "markers"}
@@ -47,9 +46,9 @@ TRACKING_MODES = tuple(TRACKING_OBS_TYPES)
 MCAP_IMAGE_EVERY = 3
 
 
-@dataclass
-class BabblingRun:
-    """A babbling recording.
+@dataclass(kw_only=True)
+class BabblingRun(Recording):
+    """A babbling recording of the MuJoCo world (a :class:`~thomas.selfdetect.recording.Recording`).
 
     Attributes
     ----------
@@ -57,6 +56,8 @@ class BabblingRun:
         ``t`` (s), ``joint`` (name), ``target`` (rad): one row per motor command of the robot.
     tracks : DataFrame
         ``t`` (s), ``feature`` (marker name), ``x``, ``y`` (pixels): one row per detection.
+    law : UniformGaps
+        The law the robot babbled by (gaps uniform on ``[min_gap_s, max_gap_s]``).
     truth : dict of str to str
         Feature -> ``"self"``, ``"other"`` or ``"static"``.
     fps : float
@@ -67,42 +68,24 @@ class BabblingRun:
         Seed the run was drawn with.
     """
 
-    commands: pd.DataFrame
-    tracks: pd.DataFrame
-    truth: dict[str, str]
     fps: float
     duration_s: float
     seed: int
 
-    def write_csv(self, out_dir: str | os.PathLike) -> tuple[Path, Path]:
-        """Write ``commands.csv`` and ``tracks.csv`` into ``out_dir`` (atomically).
-
-        Returns
-        -------
-        (Path, Path)
-            The paths of the commands and tracks files.
-        """
-        out = Path(out_dir)
-        out.mkdir(parents=True, exist_ok=True)
-        paths = (out / "commands.csv", out / "tracks.csv")
-        for frame, path in zip((self.commands, self.tracks), paths):
-            write_csv_atomic(frame, path, float_format="%.6f")
-        return paths
-
 
 def redraw_command_times(duration_s: float, rng: np.random.Generator | int, *, min_gap_s: float = MIN_GAP_S,
                          max_gap_s: float = MAX_GAP_S) -> np.ndarray:
-    """A fresh command schedule from the distribution the robot's babbling schedule is drawn from.
+    """A fresh command schedule from the law the robot's babbling schedule is drawn from.
 
-    For the schedule-redraw null of self-detection: same renewal process (gaps i.i.d.
-    uniform on ``[min_gap_s, max_gap_s]`` s) as :func:`record_babbling` uses.
+    For the schedule-redraw null of self-detection: ``UniformGaps(min_gap_s, max_gap_s).draw``,
+    the law :func:`record_babbling` draws by and stores with its recording.
 
     Returns
     -------
     ndarray, shape (n_commands,)
         Increasing command times in ``(0, duration_s)`` (s).
     """
-    return draw_command_times(duration_s, np.random.default_rng(rng), min_gap_s=min_gap_s, max_gap_s=max_gap_s)
+    return UniformGaps(min_gap_s, max_gap_s).draw(duration_s, np.random.default_rng(rng))
 
 
 def record_babbling(duration_s: float = 60.0, fps: float = 30.0, seed: int = 0, *, tracking: str = "image",
@@ -135,7 +118,8 @@ def record_babbling(duration_s: float = 60.0, fps: float = 30.0, seed: int = 0, 
     progress : bool
         Show a rich progress bar.
     min_gap_s, max_gap_s : float
-        The robot's babbling schedule (see :func:`thomas.sim.babbling.draw_command_times`).
+        The robot's babbling law: gaps uniform on ``[min_gap_s, max_gap_s]`` s (stored with the
+        run as ``law``).
     babbling : {"all", "subset", "single", "active"}
         Which joints a command sets (:data:`thomas.sim.babbling.BABBLING_DESIGNS`): all five
         (default, the recordings of earlier versions), each with probability
@@ -176,8 +160,8 @@ def record_babbling(duration_s: float = 60.0, fps: float = 30.0, seed: int = 0, 
     tracker = ColourMarkerTracker([(m.name, m.rgb) for m in markers]) if tracking == "image" else None
     schedule_seq, target_seq, env_seq = np.random.SeedSequence(seed).spawn(3)
     robot_start = 0.5 * (low + high)
-    command_times = draw_command_times(duration_s, np.random.default_rng(schedule_seq), min_gap_s=min_gap_s,
-                                       max_gap_s=max_gap_s)
+    law = UniformGaps(min_gap_s, max_gap_s)
+    command_times = law.draw(duration_s, np.random.default_rng(schedule_seq))
     if babbling == "active":  # the robot picks each joint from its own evidence (thomas.sim.active_babbling)
         from thomas.sim.active_babbling import ActiveBabbler
 
@@ -251,4 +235,5 @@ def record_babbling(duration_s: float = 60.0, fps: float = 30.0, seed: int = 0, 
     commands = pd.DataFrame(command_rows, columns=["t", "joint", "target"])
     tracks = pd.DataFrame(track_rows, columns=["t", "feature", "x", "y"])
     truth = {m.name: m.role for m in markers}
-    return BabblingRun(commands, tracks, truth, float(fps), float(duration_s), int(seed))
+    return BabblingRun(commands, tracks, law, truth=truth, fps=float(fps), duration_s=float(duration_s),
+                       seed=int(seed))

@@ -65,10 +65,8 @@ class DemoSettings:
 def _selfdetect_stage(settings: DemoSettings, out: Path) -> dict:
     """Babble in the MuJoCo world, record it, and decide which features are self."""
     from thomas.experiments.babbling import record_babbling
-    from thomas.selfdetect.detector import SelfDetector, make_test
+    from thomas.selfdetect import SelfDetector
     from thomas.selfdetect.figure import plot_evidence
-    from thomas.selfdetect.schedule import UniformGaps
-    from thomas.sim.babbling import MAX_GAP_S, MIN_GAP_S
 
     out.mkdir(parents=True, exist_ok=True)
     run = record_babbling(
@@ -76,19 +74,11 @@ def _selfdetect_stage(settings: DemoSettings, out: Path) -> dict:
         tracking="image", mcap_path=out / "babbling.mcap",
     )
     run.write_csv(out)
-    # the robot knows the law it babbles by (gaps uniform on [MIN_GAP_S, MAX_GAP_S]), so the exact,
-    # anytime-valid schedule-redraw test decides each feature as soon as the evidence allows
-    detector = SelfDetector(
-        test=make_test("schedule-redraw", law=UniformGaps(MIN_GAP_S, MAX_GAP_S), seed=settings.seed),
-        seed=settings.seed,
-    ).fit(run.commands, run.tracks)
+    # the robot knows the law it babbles by (stored with the run), so the exact, anytime-valid
+    # schedule-redraw test decides each feature as soon as the evidence allows
+    detector = SelfDetector(test="schedule-redraw", law=run.law, seed=settings.seed).fit(run)
     plot_evidence(detector, out / "evidence.png")
-    rows = []
-    for result in detector.results_:
-        truth = run.truth.get(result.feature, "unknown")
-        rows.append({**result.to_dict(), "truth": truth,
-                     "correct": (result.decision == "self") == (truth == "self")
-                     if result.decision != "undecided" else None})
+    rows = run.score(detector.results_)
     payload = {"test": detector.test_.name, "alpha": detector.alpha, "features": rows}
     write_json_atomic(payload, out / "results.json", default=float)
     evidence = detector.evidence()

@@ -21,10 +21,10 @@ different ``delay_s`` share every random draw (the command schedule, every reach
 hand's displacement from one or the other changes only the delay.
 
 **Two memories of the detector.** :func:`windowed_evidence` refits a
-:class:`~thomas.selfdetect.detector.SelfDetector` at each step on the last ``window_s`` seconds of
+:class:`~thomas.selfdetect.SelfDetector` at each step on the last ``window_s`` seconds of
 the probe's track (and the command history up to the step): a detector that forgets.
 :func:`cumulative_evidence` fits it once on the whole recording and reads the nominal evidence of
-each prefix (:meth:`~thomas.selfdetect.detector.SelfDetector.evidence`) and the stream decision
+each prefix (:meth:`~thomas.selfdetect.SelfDetector.evidence`) and the stream decision
 (declared at a look, absorbing): the detector as designed, whose state is everything seen.
 
 Two experiments are registered for :func:`thomas.experiments.sweep.run_sweep`:
@@ -298,7 +298,7 @@ def step_times(frames_s: np.ndarray, start_s: float, end_s: float, step_s: float
 
 def _detector(seed: int, options: dict | None, *, stream: bool):
     """A SelfDetector; without ``stream`` it makes no stream looks (one fixed-sample test)."""
-    from thomas.selfdetect.detector import LookSchedule, SelfDetector
+    from thomas.selfdetect import LookSchedule, SelfDetector
 
     defaults = {"estimate_delay": False, "seed": int(seed)}
     if not stream:
@@ -328,7 +328,7 @@ def windowed_evidence(
     seed : int
         Seeds the detector.
     detector_options : dict, optional
-        Further :class:`~thomas.selfdetect.detector.SelfDetector` arguments.
+        Further :class:`~thomas.selfdetect.SelfDetector` arguments.
 
     Returns
     -------
@@ -382,7 +382,7 @@ def cumulative_evidence(
     pandas.DataFrame
         The columns of :data:`RESPONSE_COLUMNS`: ``q_window`` over the whole prefix;
         ``mi_bits``, ``log10p`` and ``detected`` the nominal evidence of the prefix up to
-        ``t_s`` (:meth:`~thomas.selfdetect.detector.SelfDetector.evidence`; NaN, 0, 0 before the
+        ``t_s`` (:meth:`~thomas.selfdetect.SelfDetector.evidence`; NaN, 0, 0 before the
         probe is testable); ``decision`` 1.0 once the stream has declared the probe self at a
         look at or before ``t_s`` (absorbing: a declared feature stays self).
     """

@@ -8,8 +8,8 @@ transitions coincide.
 
 ``selfdetect_evidence``
     A projected-tracking babbling recording (:func:`thomas.experiments.babbling.record_babbling`),
-    the :class:`~thomas.selfdetect.detector.SelfDetector` fitted on it, and its nominal evidence over
-    time (:meth:`~thomas.selfdetect.detector.SelfDetector.evidence`) averaged per feature *class*
+    the :class:`~thomas.selfdetect.SelfDetector` fitted on it, and its nominal evidence over
+    time (:meth:`~thomas.selfdetect.SelfDetector.evidence`) averaged per feature *class*
     (the recording's ground truth: ``self``, ``other`` arm, ``static`` scenery). Step: ``t_s`` (s).
 ``buttons_curve``
     One button-learning run (:func:`thomas.buttons.run_buttons`) reduced to per-push
@@ -111,7 +111,7 @@ def selfdetect_evidence(config: dict, seed: int) -> pd.DataFrame:
         Plus ``n_features`` (testable features at that time).
     """
     from thomas.experiments.babbling import record_babbling
-    from thomas.selfdetect.detector import SelfDetector
+    from thomas.selfdetect import SelfDetector
 
     options = _selfdetect_settings(config)
     recording = record_babbling(float(options["duration_s"]), float(options["fps"]), int(seed),

@@ -38,6 +38,7 @@ __all__ = [
     "read_csv_text",
     "read_tracks",
     "row_lines",
+    "validate_command_times",
     "validate_commands",
     "validate_tracks",
 ]
@@ -145,6 +146,37 @@ def validate_commands(
         allow_empty=allow_empty,
     )
     return table.sort_values("t", kind="stable").reset_index(drop=True)
+
+
+def validate_command_times(frame: pd.DataFrame, *, path: str | PathLike | None = None) -> np.ndarray:
+    """The ``t`` column of a commands table, checked as :func:`validate_commands` checks it.
+
+    For commands given as times alone (a table with a ``t`` column and no ``joint``); rows may
+    repeat a time (one row per joint of a command).
+
+    Parameters
+    ----------
+    frame : pandas.DataFrame
+        Must hold the column ``t`` (seconds); zero rows are accepted.
+    path : str or PathLike, optional
+        Named in error messages.
+
+    Returns
+    -------
+    ndarray, shape (R,)
+        The times, seconds, in the table's order.
+    """
+    present = [str(c).strip() for c in frame.columns]
+    if "t" not in present:
+        raise InputError(f"missing column 't' (found {','.join(present) or 'nothing'})", path=path, row=0)
+    times = _numeric_column(frame.iloc[:, present.index("t")], column="t", path=path)
+    negative = np.flatnonzero(times < 0)
+    if negative.size:
+        row = int(negative[0])
+        raise InputError(
+            f"negative time {_shown(times[row])} s (times must be >= 0)", path=path, row=row + 1, column="t"
+        )
+    return times
 
 
 def validate_tracks(
@@ -348,7 +380,7 @@ def _shown(value) -> str:
 def _numeric_column(values: pd.Series, *, column: str, path: str | PathLike | None) -> np.ndarray:
     if values.dtype.kind in "fiu":
         parsed = values.to_numpy(dtype=np.float64)
-        text = values.astype(str).to_numpy()
+        text = np.array([str(v) for v in parsed], dtype=object) if not np.isfinite(parsed).all() else None
     else:
         _refuse_nulls_and_containers(values, column=column, path=path)
         text = _cells_as_text(values)

@@ -8,7 +8,7 @@ from pathlib import Path
 import numpy as np
 
 from thomas.io.atomic import save_figure
-from thomas.selfdetect.detector import SelfDetector
+from thomas.selfdetect.estimator import SelfDetector
 
 __all__ = ["plot_evidence"]
 

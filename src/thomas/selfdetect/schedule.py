@@ -18,9 +18,13 @@ Laws:
 ``UniformGaps(min_s, max_s)``
     gaps uniform on ``[min_s, max_s]`` -- the simulated world's babbling
     (:func:`thomas.sim.babbling.draw_command_times`, 0.8-2.5 s).
+
+Every generator of babbling recordings draws its schedule from one of these
+(:meth:`RenewalLaw.draw`) and stores the law with the recording
+(:class:`thomas.selfdetect.recording.Recording`).
 ``ShiftedExponentialGaps(min_s, mean_wait_s)``
     a refractory minimum plus an exponential wait -- the synthetic recordings'
-    (:class:`thomas.selfdetect.synthetic.CommandSchedule` is this law).
+    (their default, ``ShiftedExponentialGaps(0.5, 1.0)``).
 ``EmpiricalGaps(gaps_s)``
     gaps resampled from observed ones: a stand-in when the law is not known (an assumption, not
     the robot's knowledge; the tests built on it are then approximate).
@@ -51,6 +55,7 @@ import numpy as np
 from scipy.stats import kstwo
 
 from thomas.errors import InputError
+from thomas.params import Real, check
 
 __all__ = [
     "MAX_CONTINUATION_COMMANDS",
@@ -164,17 +169,48 @@ class RenewalLaw(ABC):
             ``G - elapsed_s`` for a gap ``G`` drawn given ``G > elapsed_s``, seconds (>= 0).
         """
 
-    def draw(self, duration_s: float, rng: np.random.Generator) -> np.ndarray:
-        """A whole schedule in ``(0, duration_s)``: the first command one gap after 0, seconds."""
-        times: list[np.ndarray] = []
+    @property
+    @abstractmethod
+    def mean_gap_s(self) -> float:
+        """Mean gap, seconds."""
+
+    def draw(self, duration_s: float, rng: np.random.Generator, *, random_phase: bool = False) -> np.ndarray:
+        """A whole schedule in ``[0, duration_s)``, seconds, increasing.
+
+        Parameters
+        ----------
+        duration_s : float
+            Length of the schedule, seconds.
+        rng : numpy.random.Generator
+        random_phase : bool
+            ``False`` (default): the first command comes one gap after 0 (a robot that starts
+            babbling at 0). ``True``: 0 falls uniformly inside the first gap, as if the process
+            had started long before (the synthetic recordings' scenes, whose other robots are
+            already babbling).
+
+        Notes
+        -----
+        Gaps are drawn in chunks (``ceil(duration / min_gap) + 2`` gaps; with a random phase
+        ``ceil(2 duration / mean_gap + 10)``, the phase drawn after the first chunk): the chunk
+        sizes fix which draws of ``rng`` a seed gives, so they are part of the recordings'
+        reproducibility and stay as they are.
+        """
+        if random_phase:
+            chunk = int(np.ceil(duration_s / self.mean_gap_s * 2 + 10))
+            gaps = self.sample_gaps(chunk, rng)
+            times = np.cumsum(gaps) - rng.uniform(0.0, gaps[0])
+            while times[-1] < duration_s:
+                times = np.concatenate([times, times[-1] + np.cumsum(self.sample_gaps(chunk, rng))])
+            return times[(times >= 0.0) & (times < duration_s)]
+        pieces: list[np.ndarray] = []
         t = 0.0
         chunk = int(np.ceil(duration_s / max(self.min_gap_s, 1e-3))) + 2
         chunk = min(chunk, 100_000)
         while t < duration_s:
             more = t + np.cumsum(self.sample_gaps(chunk, rng))
-            times.append(more)
+            pieces.append(more)
             t = float(more[-1])
-        out = np.concatenate(times) if times else np.zeros(0)
+        out = np.concatenate(pieces) if pieces else np.zeros(0)
         return out[(out > 0.0) & (out < duration_s)]
 
     def continuations(
@@ -217,10 +253,8 @@ def clock_tolerance_s(frames_s: np.ndarray) -> float:
     return max(GAP_TOLERANCE_S, float(np.median(np.diff(frames))))
 
 
-def _check_gap(value: float, name: str) -> float:
-    if not (isinstance(value, (int, float, np.floating, np.integer)) and np.isfinite(value) and value > 0):
-        raise InputError(f"{name} must be a positive number of seconds, got {value!r}")
-    return float(value)
+_GAP = Real(0.0, None, closed="neither")
+"""A gap parameter: a positive, finite number of seconds."""
 
 
 @dataclass(frozen=True)
@@ -237,8 +271,8 @@ class UniformGaps(RenewalLaw):
     max_s: float = 2.5
 
     def __post_init__(self) -> None:
-        _check_gap(self.min_s, "min_s")
-        _check_gap(self.max_s, "max_s")
+        object.__setattr__(self, "min_s", check("min_s", self.min_s, _GAP))
+        object.__setattr__(self, "max_s", check("max_s", self.max_s, _GAP))
         if self.max_s < self.min_s:
             raise InputError(f"need min_s <= max_s, got {self.min_s} > {self.max_s}")
 
@@ -249,6 +283,10 @@ class UniformGaps(RenewalLaw):
     @property
     def max_gap_s(self) -> float:
         return self.max_s
+
+    @property
+    def mean_gap_s(self) -> float:
+        return 0.5 * (self.min_s + self.max_s)
 
     def cdf(self, gaps_s):
         gaps = np.asarray(gaps_s, dtype=np.float64)
@@ -285,12 +323,16 @@ class ShiftedExponentialGaps(RenewalLaw):
     mean_wait_s: float = 1.0
 
     def __post_init__(self) -> None:
-        _check_gap(self.min_s, "min_s")
-        _check_gap(self.mean_wait_s, "mean_wait_s")
+        object.__setattr__(self, "min_s", check("min_s", self.min_s, _GAP))
+        object.__setattr__(self, "mean_wait_s", check("mean_wait_s", self.mean_wait_s, _GAP))
 
     @property
     def min_gap_s(self) -> float:
         return self.min_s
+
+    @property
+    def mean_gap_s(self) -> float:
+        return self.min_s + self.mean_wait_s
 
     def cdf(self, gaps_s):
         gaps = np.asarray(gaps_s, dtype=np.float64)
@@ -340,6 +382,10 @@ class EmpiricalGaps(RenewalLaw):
     @property
     def max_gap_s(self) -> float:
         return self.gaps_s[-1]
+
+    @property
+    def mean_gap_s(self) -> float:
+        return float(np.mean(self.gaps_s))
 
     def describe(self) -> str:
         return f"the empirical law of {len(self.gaps_s)} gaps"

@@ -37,31 +37,31 @@ commanded joint).
 
 Every detection gets Gaussian tracking jitter (s.d. up to 1 px per coordinate) and every feature
 loses frames in bursts (dropout rate up to 25%). Frame rate 15-60 fps, duration 60-150 s, unless
-given. :func:`synthetic_recording` returns the commands and tracks tables in the formats of
-:mod:`thomas.io.tables` together with the ground truth, and a :meth:`SyntheticRecording.redraw` that draws a
-new command schedule from the law the real one came from (for the schedule-redraw test).
+given. :func:`synthetic_recording` returns a :class:`~thomas.selfdetect.recording.Recording`
+(commands and tracks in the formats of :mod:`thomas.io.tables`) that carries its law and ground
+truth; :meth:`SyntheticRecording.redraw` draws a new command schedule from that law (for the
+schedule-redraw test).
 """
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 
 import numpy as np
 import pandas as pd
 
 from thomas.errors import InputError
+from thomas.selfdetect.recording import SELF_KINDS, Recording
 from thomas.selfdetect.schedule import RenewalLaw, ShiftedExponentialGaps
 
 __all__ = [
     "SELF_KINDS",
     "BABBLING_DESIGNS",
-    "CommandSchedule",
+    "DEFAULT_LAW",
     "SyntheticRecording",
     "synthetic_recording",
 ]
 
-SELF_KINDS = frozenset({"arm", "hand"})
-"""Feature kinds that are the robot's own body."""
 IMAGE_SIZE_PX = (640.0, 480.0)
 """Width and height of the simulated image, pixels."""
 FPS_RANGE = (15.0, 60.0)
@@ -89,90 +89,45 @@ TARGET_RANGE_RAD = 1.5
 """Joint targets are drawn uniformly on [-TARGET_RANGE_RAD, TARGET_RANGE_RAD]."""
 
 
-@dataclass(frozen=True)
-class CommandSchedule:
-    """A renewal law for babbling command times: intervals ``min_interval_s + Exp(mean_wait_s)``.
-
-    Parameters
-    ----------
-    min_interval_s : float
-        Refractory minimum between commands, seconds.
-    mean_wait_s : float
-        Mean of the exponential part of an interval, seconds.
-    """
-
-    min_interval_s: float = 0.5
-    mean_wait_s: float = 1.0
-
-    def draw(self, duration_s: float, rng: np.random.Generator) -> np.ndarray:
-        """Command times in ``[0, duration_s)``, seconds, increasing.
-
-        The first command comes after one interval, as if the process had started long before
-        (the phase is uniformly random within an interval).
-        """
-        mean_interval = self.min_interval_s + self.mean_wait_s
-        n = int(np.ceil(duration_s / mean_interval * 2 + 10))
-        intervals = self.min_interval_s + rng.exponential(self.mean_wait_s, size=n)
-        times = np.cumsum(intervals) - rng.uniform(0.0, intervals[0])
-        while times[-1] < duration_s:
-            more = self.min_interval_s + rng.exponential(self.mean_wait_s, size=n)
-            times = np.concatenate([times, times[-1] + np.cumsum(more)])
-        return times[(times >= 0.0) & (times < duration_s)]
+DEFAULT_LAW = ShiftedExponentialGaps(0.5, 1.0)
+"""The default schedule law: gaps 0.5 s + Exp(1 s), drawn with a random phase (the scene's robots
+were babbling before the recording started; :meth:`RenewalLaw.draw`)."""
 
 
-@dataclass
-class SyntheticRecording:
-    """A generated recording and its ground truth.
+@dataclass(kw_only=True)
+class SyntheticRecording(Recording):
+    """A generated :class:`~thomas.selfdetect.recording.Recording` with its generator's parameters.
 
     Attributes
     ----------
-    commands : pandas.DataFrame
-        ``t, joint, target`` (one row per commanded joint).
-    tracks : pandas.DataFrame
-        ``t, feature, x, y``.
-    truth : dict of str to str
-        Feature -> kind (see module docstring).
+    commands, tracks, law, truth, joints
+        As :class:`~thomas.selfdetect.recording.Recording`: ``truth`` maps a feature to its kind
+        (module docstring), ``joints`` to the joints that move it (``j0 .. jk`` for ``arm{k}``,
+        every joint for the hand, none for the rest), ``law`` is the law the robot's command
+        times were drawn from.
     fps : float
     duration_s : float
     delay_s : float
         The robot's efferent-afferent delay, seconds.
     jitter_px : float
         Tracking-jitter s.d., pixels.
-    schedule : CommandSchedule or RenewalLaw
-        The law the robot's command times were drawn from.
-    joints : dict of str to tuple of str
-        Feature -> the joints that move it (``j0 .. jk`` for ``arm{k}``, every joint for the hand,
-        none for the rest).
     babbling : str
         Which joints each command set (:data:`BABBLING_DESIGNS`).
+    random_phase : bool
+        Whether the schedules were drawn with a random phase.
     """
 
-    commands: pd.DataFrame
-    tracks: pd.DataFrame
-    truth: dict[str, str]
     fps: float
     duration_s: float
     delay_s: float
     jitter_px: float
-    schedule: CommandSchedule | RenewalLaw = field(default_factory=CommandSchedule)
-    joints: dict[str, tuple[str, ...]] = field(default_factory=dict)
     babbling: str = "subset"
-
-    @property
-    def is_self(self) -> dict[str, bool]:
-        """Feature -> True if it is part of the robot."""
-        return {f: kind in SELF_KINDS for f, kind in self.truth.items()}
+    random_phase: bool = False
 
     def redraw(self, rng: np.random.Generator) -> np.ndarray:
-        """A fresh command schedule (seconds) from the law of the recorded one."""
-        return self.schedule.draw(self.duration_s, rng)
-
-    @property
-    def law(self) -> RenewalLaw:
-        """The schedule's law as a :class:`~thomas.selfdetect.schedule.RenewalLaw` (for betting)."""
-        if isinstance(self.schedule, RenewalLaw):
-            return self.schedule
-        return ShiftedExponentialGaps(self.schedule.min_interval_s, self.schedule.mean_wait_s)
+        """A fresh command schedule (seconds) over the recording's duration, from its law, drawn
+        as the real one was."""
+        return self.law.draw(self.duration_s, rng, random_phase=self.random_phase)
 
 
 def synthetic_recording(
@@ -189,8 +144,9 @@ def synthetic_recording(
     jitter_px: float | None = None,
     max_dropout: float = DROPOUT_RANGE[1],
     delay_s: float | None = None,
-    schedule: CommandSchedule | RenewalLaw | None = None,
+    law: RenewalLaw | None = None,
     babbling: str = "subset",
+    random_phase: bool | None = None,
 ) -> SyntheticRecording:
     """Generate one recording.
 
@@ -209,12 +165,17 @@ def synthetic_recording(
         Each feature's dropout rate is drawn from ``[0, max_dropout]``.
     delay_s : float, optional
         Efferent-afferent delay; drawn from 0.1-1 s when not given.
-    schedule : CommandSchedule or RenewalLaw, optional
-        Command-time law (default :class:`CommandSchedule`; e.g.
+    law : RenewalLaw, optional
+        Command-time law (default :data:`DEFAULT_LAW`; e.g.
         :class:`~thomas.selfdetect.schedule.UniformGaps` for the simulated world's 0.8-2.5 s
         gaps); the other robots use the same law.
     babbling : {"subset", "single", "all"}
         Which joints each command sets (module docstring).
+    random_phase : bool, optional
+        Draw the schedules as if they had started before the recording
+        (:meth:`~thomas.selfdetect.schedule.RenewalLaw.draw`); default: yes without ``law``,
+        no for a law given (so every seed gives the recording of earlier
+        versions).
 
     Returns
     -------
@@ -228,11 +189,15 @@ def synthetic_recording(
     fps = float(fps if fps is not None else rng.uniform(*FPS_RANGE))
     jitter = float(jitter_px if jitter_px is not None else rng.uniform(*JITTER_RANGE_PX))
     delay = float(delay_s if delay_s is not None else rng.uniform(*DELAY_RANGE_S))
-    schedule = schedule or CommandSchedule()
+    if random_phase is None:
+        random_phase = law is None
+    law = DEFAULT_LAW if law is None else law
+    if not isinstance(law, RenewalLaw):
+        raise InputError(f"must be a RenewalLaw (thomas.selfdetect.schedule), got {law!r}", option="law")
     times = np.arange(0.0, duration_s, 1.0 / fps)
 
     n_joints = max(n_arm, 1)
-    command_times = schedule.draw(duration_s, rng)
+    command_times = law.draw(duration_s, rng, random_phase=random_phase)
     joint_sets = _joint_subsets(len(command_times), n_joints, rng, babbling)
     targets = np.where(joint_sets, rng.uniform(-TARGET_RANGE_RAD, TARGET_RANGE_RAD, size=joint_sets.shape), np.nan)
     rows = [(float(c), f"j{j}", float(targets[i, j])) for i, c in enumerate(command_times)
@@ -261,7 +226,7 @@ def synthetic_recording(
         truth[f"hand{k}"] = "hand"
         joint_truth[f"hand{k}"] = tuple(f"j{j}" for j in range(n_joints))
     robots = int(np.ceil(n_other_robot / 2)) if n_other_robot else 0
-    other_schedules = [schedule.draw(duration_s, rng) for _ in range(robots)]
+    other_schedules = [law.draw(duration_s, rng, random_phase=random_phase) for _ in range(robots)]
     for k in range(n_other_robot):
         own = other_schedules[k % robots]
         paths[f"robot2_{k}"] = _babbling_path(times, own, delay, rng.uniform(0.5, 1.2), rng)
@@ -293,7 +258,8 @@ def synthetic_recording(
         duration_s=duration_s,
         delay_s=delay,
         jitter_px=jitter,
-        schedule=schedule,
+        law=law,
+        random_phase=bool(random_phase),
         joints={name: joint_truth.get(name, ()) for name in truth},
         babbling=babbling,
     )

@@ -45,6 +45,7 @@ import numpy as np
 import pandas as pd
 
 from thomas.errors import InputError
+from thomas.information.mutual_information import mutual_information_table
 
 __all__ = [
     "DEFAULT_BIN_WIDTH_S",
@@ -66,6 +67,7 @@ __all__ = [
     "movement",
     "delay_since_command",
     "frame_variables",
+    "plugin_mi_bits",
     "variables_from_grid",
 ]
 
@@ -237,6 +239,49 @@ class FrameVariables:
     def n_frames(self) -> np.ndarray:
         """Frames with both M and D defined, per feature, shape (K,)."""
         return self.defined.sum(axis=1)
+
+    def tables(self) -> np.ndarray:
+        """Joint counts of (M, D) per feature over the frames where both are defined, shape
+        (K, 2, n_delay_bins)."""
+        n_features, n_bins = len(self.features), self.n_delay_bins
+        k_index, frame_index = np.nonzero(self.defined)
+        flat = (k_index * 2 + self.moved[k_index, frame_index]) * n_bins + self.delay_bin[frame_index]
+        counts = np.bincount(flat, minlength=n_features * 2 * n_bins)
+        return counts.reshape(n_features, 2, n_bins)
+
+    def onset_counts(self) -> np.ndarray:
+        """Movement onsets (M 0 -> 1 between frames where M is defined, D defined) per feature,
+        shape (K,)."""
+        motion = self.defined_motion if self.defined_motion is not None else self.defined
+        onset = self.moved[:, 1:] & ~self.moved[:, :-1] & self.defined[:, 1:] & motion[:, :-1]
+        return onset.sum(axis=1)
+
+    def head(self, n: int) -> "FrameVariables":
+        """The first ``n`` frames (same thresholds; the commands up to the last of them)."""
+        t_end = self.frame_times[n - 1]
+        return FrameVariables(
+            features=self.features,
+            frame_times=self.frame_times[:n],
+            moved=self.moved[:, :n],
+            defined=self.defined[:, :n],
+            delay_s=self.delay_s[:n],
+            delay_bin=self.delay_bin[:n],
+            n_delay_bins=self.n_delay_bins,
+            threshold_px=self.threshold_px,
+            jitter_px=self.jitter_px,
+            command_times=self.command_times[self.command_times <= t_end],
+            binning=self.binning,
+            defined_motion=None if self.defined_motion is None else self.defined_motion[:, :n],
+        )
+
+
+def plugin_mi_bits(tables: np.ndarray) -> np.ndarray:
+    """Plug-in MI (bits) of a stack of (M, D) tables, shape (K, 2, B) -> (K,); NaN for empty ones."""
+    out = np.full(tables.shape[0], np.nan)
+    nonempty = tables.sum(axis=(1, 2)) > 0
+    if nonempty.any():
+        out[nonempty] = np.atleast_1d(mutual_information_table(tables[nonempty]))
+    return out
 
 
 def frame_times(times_s: np.ndarray, tolerance_s: float = FRAME_TIME_TOLERANCE_S) -> np.ndarray:

@@ -15,6 +15,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from thomas.selfdetect.schedule import UniformGaps
 from thomas.sim.world import JOINTS
 
 #: Default schedule: command gaps uniform in [MIN_GAP_S, MAX_GAP_S] (s).
@@ -50,15 +51,14 @@ def draw_command_times(duration_s: float, rng: np.random.Generator, *, min_gap_s
     Returns
     -------
     ndarray, shape (n_commands,)
-        Increasing command times in ``(0, duration_s)`` (s).
+        Increasing command times in ``(0, duration_s)`` (s), drawn by
+        :meth:`UniformGaps.draw <thomas.selfdetect.schedule.RenewalLaw.draw>`.
     """
     if not duration_s > 0:
         raise ValueError(f"duration_s must be positive, got {duration_s}")
     if not 0 < min_gap_s <= max_gap_s:
         raise ValueError(f"need 0 < min_gap_s <= max_gap_s, got {min_gap_s}, {max_gap_s}")
-    n_max = int(np.ceil(duration_s / min_gap_s)) + 1
-    times = np.cumsum(rng.uniform(min_gap_s, max_gap_s, size=n_max))
-    return times[times < duration_s]
+    return UniformGaps(min_gap_s, max_gap_s).draw(duration_s, rng)
 
 
 class MinJerkMove:
