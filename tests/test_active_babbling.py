@@ -248,3 +248,48 @@ def test_active_recording_pairs_with_random_babbling(runs):
     high = dict(zip(JOINTS, ROBOT_BABBLE_HIGH))
     assert all(low[j] <= v <= high[j] for j, v in zip(active["joint"], active["target"]))
     assert runs["active"].tracks.equals(runs["active"].tracks.sort_values(["t"], kind="stable"))
+
+
+def _null_recording(seed, duration_s=60.0, fps=15.0):
+    """An active babbler on a body with one self feature (moved by joint 0) and three features
+    that move in bursts on their own schedule (independent of the commands: the null)."""
+    import pandas as pd
+
+    rng = np.random.default_rng(seed)
+    times = draw_command_times(duration_s, rng)
+    babbler = ActiveBabbler(times, LOW, HIGH, np.random.default_rng(rng.integers(2**31)), np.zeros(N_JOINTS),
+                            policy_rng=np.random.default_rng(rng.integers(2**31)), joints=tuple("abcde"))
+    position = np.array([[100.0, 100.0], [300.0, 100.0], [500.0, 100.0]])
+    velocity = np.zeros((3, 2))
+    moving = np.zeros(3, dtype=bool)
+    commands, tracks = [], []
+    for t in np.arange(0.0, duration_s, 1.0 / fps):
+        commands += babbler.update(t)
+        q = babbler.reference(t)
+        moving ^= rng.random(3) < np.where(moving, 1.0 / (0.8 * fps), 1.0 / (2.0 * fps))  # bursts ~0.8 s, rests ~2 s
+        velocity = np.where(moving[:, None], 0.8 * velocity + rng.normal(0.0, 20.0, (3, 2)), 0.0)
+        position = position + velocity / fps
+        seen = {"self": (300.0 + 80.0 * q[0] + rng.normal(0, 0.3), 300.0 + rng.normal(0, 0.3))}
+        seen.update({f"null{k}": (position[k, 0] + rng.normal(0, 0.3), position[k, 1] + rng.normal(0, 0.3))
+                     for k in range(3)})
+        babbler.observe(t, seen)
+        tracks += [(t, name, x, y) for name, (x, y) in seen.items()]
+    return pd.DataFrame(commands, columns=["t", "joint", "target"]), pd.DataFrame(tracks, columns=["t", "feature", "x", "y"])
+
+
+@pytest.mark.slow
+def test_gap_permutation_stays_within_alpha_on_active_recordings():
+    """The null features' motion feeds the policy's choices (their pairs look undecided), yet the
+    plan is fixed within each block of the test, so a null feature is declared self in at most
+    alpha of the recordings (binomial bound), while the self feature is found (power)."""
+    from thomas.selfdetect import SelfDetector
+
+    n, alpha = 60, 0.05
+    false, found = 0, 0
+    for seed in range(n):
+        commands, tracks = _null_recording(1000 + seed)
+        results = SelfDetector(test="gap-permutation", alpha=alpha, seed=seed).fit(commands, tracks).results_
+        false += any(r.decision == "self" for r in results if r.feature != "self")
+        found += any(r.decision == "self" for r in results if r.feature == "self")
+    assert stats.binom.sf(false - 1, n, alpha) > 0.01, false  # not more false selves than alpha allows
+    assert found >= 0.9 * n, found
