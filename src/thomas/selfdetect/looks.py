@@ -14,13 +14,14 @@ is the fixed-sample test at the full ``alpha``.
 from __future__ import annotations
 
 import math
+import numbers
 from dataclasses import dataclass
 
 import numpy as np
 import pandas as pd
 
 from thomas.information.significance import correct
-from thomas.params import Integer, Real, check
+from thomas.params import Integer, Real, check, refuse
 from thomas.selfdetect.procedure import Decision, Procedure, Setup
 from thomas.selfdetect.results import FeatureResult, feature_results
 from thomas.selfdetect.variables import FrameVariables, variables_from_grid
@@ -77,7 +78,8 @@ class LookSchedule:
     n_looks: int = DEFAULT_N_LOOKS
 
     def __post_init__(self) -> None:
-        check("first_s", self.first_s, Real(0.0, None, closed="neither"))
+        if isinstance(self.first_s, bool) or not isinstance(self.first_s, numbers.Real) or not self.first_s > 0:
+            raise refuse("first_s", "a number > 0 (inf: no look)", self.first_s)
         check("ratio", self.ratio, Real(1.0, None, closed="neither"))
         check("n_looks", self.n_looks, Integer(1))
 
