@@ -63,7 +63,7 @@ def accuracy(n_recordings: int, first_seed: int) -> None:
     for i in range(n_recordings):
         recording = synthetic_recording(first_seed + i)
         for correction in ("bh", "holm"):
-            detector = SelfDetector(alpha=ALPHA, correction=correction, estimate_delay=False)
+            detector = SelfDetector(test="circular-shift", alpha=ALPHA, correction=correction, estimate_delay=False)
             detector.fit(recording.commands, recording.tracks)
             rows.extend(
                 {

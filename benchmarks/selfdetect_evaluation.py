@@ -56,7 +56,7 @@ def evaluate_run(run, seed: int, false_move_rate: float = DEFAULT_FALSE_MOVE_RAT
     for method in METHODS:
         started = time.perf_counter()
         if method == "stoytchev":
-            variables = SelfDetector(estimate_delay=False, threshold=threshold).fit(run.commands, run.tracks).variables_
+            variables = SelfDetector(test="circular-shift", estimate_delay=False, threshold=threshold).fit(run.commands, run.tracks).variables_
             baseline = StoytchevClassifier().fit(variables)
             decisions = baseline.decisions_
             decided_at = {}

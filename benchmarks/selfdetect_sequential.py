@@ -65,7 +65,7 @@ def detector_for(method: str, recording, *, joints: bool) -> SelfDetector:
         return SelfDetector(test="schedule-redraw", estimate_delay=False, joints=False)
     if method == "transfer-entropy":
         return SelfDetector(test="transfer-entropy", estimate_delay=False, joints=False)
-    return SelfDetector(estimate_delay=False, joints=False)
+    return SelfDetector(test="circular-shift", estimate_delay=False, joints=False)
 
 
 def mixed(n: int, first_seed: int, methods=METHODS) -> pd.DataFrame:
@@ -209,7 +209,7 @@ def speed(repeats: int = 3) -> None:
         ("sequential (decisions only)", lambda: SelfDetector(test="schedule-redraw", law=recording.law,
                                                               estimate_delay=False, joints=False)),
         ("sequential + joints + delays", lambda: SelfDetector(test="schedule-redraw", law=recording.law)),
-        ("circular shift, looks (baseline)", lambda: SelfDetector(estimate_delay=False, joints=False)),
+        ("circular shift, looks (baseline)", lambda: SelfDetector(test="circular-shift", estimate_delay=False, joints=False)),
     ):
         best = np.inf
         for _ in range(repeats):

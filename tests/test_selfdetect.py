@@ -149,7 +149,7 @@ def test_bad_options_raise():
 @pytest.mark.parametrize("seed", [11, 12])
 def test_synthetic_recordings_classified(seed):
     recording = synthetic_recording(seed, duration_s=90.0)
-    detector = SelfDetector().fit(recording.commands, recording.tracks)
+    detector = SelfDetector(test="circular-shift").fit(recording.commands, recording.tracks)
     decisions = {r.feature: r.self for r in detector.results_}
     wrong = [f for f, is_self in recording.is_self.items() if decisions[f] != is_self]
     assert len(wrong) <= 1, wrong
@@ -162,7 +162,7 @@ def test_g_test_calls_independent_babbler_self_circular_shift_does_not():
     recording = synthetic_recording(5, n_other_robot=6, n_other_agent=2, duration_s=120.0, fps=30.0)
     others = [f for f, kind in recording.truth.items() if kind in {"other_robot", "other_agent"}]
     g = SelfDetector(test="g-test", estimate_delay=False).fit(recording.commands, recording.tracks)
-    shift = SelfDetector(estimate_delay=False).fit(recording.commands, recording.tracks)
+    shift = SelfDetector(test="circular-shift", estimate_delay=False).fit(recording.commands, recording.tracks)
     g_calls = sum(r.decision == "self" for r in g.results_ if r.feature in others)
     shift_calls = sum(r.decision == "self" for r in shift.results_ if r.feature in others)
     assert g_calls >= len(others) // 2
@@ -198,8 +198,8 @@ def test_schedule_redraw_with_true_law():
 
 def test_stream_matches_batch_replay_and_decisions_stick():
     recording = synthetic_recording(8, duration_s=100.0, fps=30.0)  # both default looks (40, 80 s)
-    batch = SelfDetector(estimate_delay=False).fit(recording.commands, recording.tracks)
-    stream = SelfDetector(estimate_delay=False)
+    batch = SelfDetector(test="circular-shift", estimate_delay=False).fit(recording.commands, recording.tracks)
+    stream = SelfDetector(test="circular-shift", estimate_delay=False)
     seen_self: set[str] = set()
     n_looks = 0
     for frame in frames_from_tables(recording.commands, recording.tracks):
@@ -282,7 +282,7 @@ def test_false_positive_rates_without_self_features():
         recording = synthetic_recording(
             7000 + seed, n_arm=0, n_hand=0, n_other_robot=4, n_other_agent=2, duration_s=70.0, fps=20.0
         )
-        detector = SelfDetector(estimate_delay=False).fit(recording.commands, recording.tracks)
+        detector = SelfDetector(test="circular-shift", estimate_delay=False).fit(recording.commands, recording.tracks)
         tested = [r for r in detector.results_ if r.decision != "undecided"]
         per_feature.extend(r.p_value for r in tested)
         batch.append(any(r.decision == "self" for r in tested))

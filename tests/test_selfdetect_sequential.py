@@ -232,7 +232,7 @@ def test_joint_test_is_calibrated_for_joints_that_do_not_move_the_feature():
     for seed in range(12):
         recording = synthetic_recording(700 + seed, n_arm=3, duration_s=60.0, fps=15.0)
         features, _, positions = position_grid(recording.tracks)
-        detector = SelfDetector(estimate_delay=False, joints=False).fit(recording.commands, recording.tracks)
+        detector = SelfDetector(test="circular-shift", estimate_delay=False, joints=False).fit(recording.commands, recording.tracks)
         joints, values = joint_p_values(
             recording.commands, detector.variables_, positions, ["arm0"], n_permutations=199, seed=seed
         )
@@ -246,7 +246,7 @@ def test_joint_test_is_calibrated_for_joints_that_do_not_move_the_feature():
 
 def test_self_detector_follows_the_estimator_protocol():
     recording = synthetic_recording(5, duration_s=40.0, fps=15.0)
-    estimator = SelfDetector(alpha=0.1, correction="holm", estimate_delay=False)
+    estimator = SelfDetector(test="circular-shift", alpha=0.1, correction="holm", estimate_delay=False)
     check_estimator_protocol(estimator, fit_args=(recording.commands, recording.tracks), fitted=lambda d: d.to_frame())
     sequential = SelfDetector(test="schedule-redraw", law=recording.law, estimate_delay=False)
     check_estimator_protocol(sequential, fit_args=(recording.commands, recording.tracks), fitted=lambda d: d.to_frame())

@@ -300,7 +300,7 @@ def _detector(seed: int, options: dict | None, *, stream: bool):
     """A SelfDetector; without ``stream`` it makes no stream looks (one fixed-sample test)."""
     from thomas.selfdetect import LookSchedule, SelfDetector
 
-    defaults = {"estimate_delay": False, "seed": int(seed)}
+    defaults = {"test": "circular-shift", "estimate_delay": False, "seed": int(seed)}
     if not stream:
         defaults["looks"] = LookSchedule(first_s=math.inf, n_looks=1)
     return SelfDetector(**{**defaults, **(options or {})})

@@ -116,7 +116,7 @@ def selfdetect_evidence(config: dict, seed: int) -> pd.DataFrame:
     options = _selfdetect_settings(config)
     recording = record_babbling(float(options["duration_s"]), float(options["fps"]), int(seed),
                                 tracking=str(options["tracking"]))
-    detector = SelfDetector(seed=int(seed)).fit(recording.commands, recording.tracks)
+    detector = SelfDetector(test="circular-shift", seed=int(seed)).fit(recording.commands, recording.tracks)
     evidence = detector.evidence(n_points=int(options["n_points"]))
     classes = evidence["feature"].map(recording.truth)
     if classes.isna().any():

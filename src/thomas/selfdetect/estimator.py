@@ -52,7 +52,7 @@ from thomas.selfdetect.variables import (
 __all__ = ["DEFAULT_ALPHA", "DEFAULT_MIN_FRAMES", "DEFAULT_MIN_ONSETS", "DEFAULT_TEST", "Frame", "SelfDetector",
            "frames_from_tables"]
 
-DEFAULT_TEST = "circular-shift"
+DEFAULT_TEST = "gap-permutation"
 """The default test, of the library and of ``thomas selfdetect``: anytime-valid, no law needed."""
 DEFAULT_ALPHA = 0.05
 """Default error level (FDR for ``bh``, FWER for ``holm`` and the sequential tests)."""
