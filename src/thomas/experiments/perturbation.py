@@ -50,6 +50,8 @@ import pandas as pd
 from thomas.errors import InputError
 from thomas.experiments.sweep import register_experiment
 from thomas.params import BUDGET, Choice, Real, refuse, validate
+from thomas.selfdetect.recording import Recording
+from thomas.selfdetect.synthetic import DEFAULT_LAW
 
 __all__ = [
     "PROBE",
@@ -158,9 +160,10 @@ class CouplingProtocol:
         return cls((t0_s - eps, t0_s, t1_s - eps, t1_s), (before, during, during, before))
 
 
-@dataclass(frozen=True)
-class ProbeRecording:
-    """A recording of the probe marker and its ground truth.
+@dataclass(kw_only=True)
+class ProbeRecording(Recording):
+    """A recording of the probe marker and its ground truth (a
+    :class:`~thomas.selfdetect.recording.Recording`).
 
     Attributes
     ----------
@@ -168,6 +171,8 @@ class ProbeRecording:
         ``t, joint, target`` (our commands).
     tracks : pandas.DataFrame
         ``t, feature, x, y`` of the probe only (seconds, pixels).
+    law : RenewalLaw
+        The law our commands were drawn by (the synthetic generator's default).
     frames_s : ndarray, shape (N,)
         Frame times, seconds.
     ours : ndarray of bool, shape (N,)
@@ -178,8 +183,6 @@ class ProbeRecording:
         Our efferent-afferent delay in effect at frame ``i``, seconds.
     """
 
-    commands: pd.DataFrame
-    tracks: pd.DataFrame
     frames_s: np.ndarray
     ours: np.ndarray
     coupling: np.ndarray
@@ -272,7 +275,7 @@ def probe_recording(
         positions = positions + rng.normal(0.0, jitter_px, size=positions.shape)
     tracks = pd.DataFrame({"t": frames_s, "feature": PROBE, "x": positions[:, 0],
                            "y": positions[:, 1]})
-    return ProbeRecording(commands=commands, tracks=tracks, frames_s=frames_s, ours=ours,
+    return ProbeRecording(commands, tracks, DEFAULT_LAW, frames_s=frames_s, ours=ours,
                           coupling=coupling, delay_s=delay)
 
 
