@@ -293,3 +293,31 @@ def test_gap_permutation_stays_within_alpha_on_active_recordings():
         found += any(r.decision == "self" for r in results if r.feature == "self")
     assert stats.binom.sf(false - 1, n, alpha) > 0.01, false  # not more false selves than alpha allows
     assert found >= 0.9 * n, found
+
+
+def test_babble_active_on_the_command_line(tmp_path):
+    """``thomas babble --babbling active`` records one joint per command; an unknown design is
+    one error line naming the option, exit 2, nothing written."""
+    import json
+
+    from typer.testing import CliRunner
+
+    from thomas.cli import app
+
+    runner = CliRunner()
+    refused = runner.invoke(app, ["babble", "--babbling", "greedy", "--out", str(tmp_path / "no")])
+    assert refused.exit_code == 2
+    assert "--babbling" in refused.output and "active" in refused.output
+    assert not (tmp_path / "no").exists()
+    pytest.importorskip("mujoco")
+    pytest.importorskip("mcap")
+    out = tmp_path / "active"
+    result = runner.invoke(app, ["babble", "--duration", "10", "--seed", "2", "--tracking", "projected",
+                                 "--babbling", "active", "--out", str(out), "--json"])
+    assert result.exit_code == 0, result.output
+    payload = json.loads(result.stdout[result.stdout.index("{"):])
+    assert {f["feature"] for f in payload["features"]} <= set(payload["truth"])
+    import pandas as pd
+
+    commands = pd.read_csv(out / "commands.csv")
+    assert commands.groupby("t").size().eq(1).all() and len(commands) > 3
