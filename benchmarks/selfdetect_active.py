@@ -23,7 +23,7 @@ active was sooner.
 
 Run:  MUJOCO_GL=egl .venv/bin/python benchmarks/selfdetect_active.py --seeds 20 --first-seed 9100
       --duration 120 --out active.csv
-      (``--summarise active.csv`` reprints the summary of saved rows.)
+      (``--summarise active.csv [more.csv ...]`` reprints the summary of saved rows.)
 """
 
 from __future__ import annotations
@@ -136,6 +136,24 @@ def summarise(frame: pd.DataFrame) -> pd.DataFrame:
     return pd.DataFrame(rows)
 
 
+def summarise_shares(frame: pd.DataFrame) -> pd.DataFrame:
+    """Pairs right and markers declared on the whole recordings: means per policy, the paired mean
+    difference (active - random) with a percentile bootstrap interval over seeds."""
+    wide = frame.pivot(index="seed", columns="policy")
+    rng = np.random.default_rng(1)
+    rows = []
+    for measure in ["self_declared"] + [f"pairs_right_{name}" for name in MARKER_SETS]:
+        random, active = wide[measure]["single"].to_numpy(float), wide[measure]["active"].to_numpy(float)
+        difference = active - random
+        draws = difference[rng.integers(difference.size, size=(N_BOOTSTRAP, difference.size))].mean(axis=1)
+        tail = 100 * (1 - LEVEL) / 2
+        low, high = np.percentile(draws, [tail, 100 - tail])
+        rows.append({"measure": measure, "random mean": random.mean(), "active mean": active.mean(),
+                     "difference": difference.mean(), f"{LEVEL:.0%} bootstrap": f"[{low:.3f}, {high:.3f}]",
+                     "active higher": int((difference > 0).sum()), "ties": int((difference == 0).sum())})
+    return pd.DataFrame(rows)
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--seeds", type=int, default=20)
@@ -143,10 +161,10 @@ def main() -> None:
     parser.add_argument("--duration", type=float, default=120.0)
     parser.add_argument("--checkpoint", type=float, default=10.0, help="seconds between joint checks")
     parser.add_argument("--out", default=None, help="CSV of per-recording rows")
-    parser.add_argument("--summarise", default=None, help="reprint the summary of a saved CSV")
+    parser.add_argument("--summarise", nargs="+", default=None, help="reprint the summary of saved CSVs")
     args = parser.parse_args()
     if args.summarise:
-        frame = pd.read_csv(args.summarise)
+        frame = pd.concat([pd.read_csv(path) for path in args.summarise], ignore_index=True)
     else:
         rows = []
         for seed in range(args.first_seed, args.first_seed + args.seeds):
@@ -159,8 +177,9 @@ def main() -> None:
         frame = pd.DataFrame(rows)
         if args.out:
             frame.to_csv(args.out, index=False)
-    columns = ["self_declared", "false_self"] + [f"pairs_right_{name}" for name in MARKER_SETS]
-    print(frame.groupby("policy")[columns].mean().to_string())
+    print(f"false selves: random {frame.loc[frame.policy == 'single', 'false_self'].sum()}, "
+          f"active {frame.loc[frame.policy == 'active', 'false_self'].sum()}")
+    print(summarise_shares(frame).to_string(index=False, float_format=lambda v: f"{v:.3f}"))
     print(summarise(frame).to_string(index=False, float_format=lambda v: f"{v:.2f}"))
 
 
