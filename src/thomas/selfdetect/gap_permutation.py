@@ -56,6 +56,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from thomas.errors import InputError
+from thomas.params import Integer, ListOf, Optional, Real, check, refuse
 from thomas.selfdetect.sequential import (
     LAG_SMOOTHING,
     MIN_RATE,
@@ -124,21 +125,21 @@ class GapPermutationBetting(RedrawBetting):
     command_sets: np.ndarray | None = None
     n_redraws: int = field(default=99, repr=False)
 
+    _parameter_constraints = {
+        "alpha": Real(0.0, 1.0, closed="neither"),
+        "block_gaps": Integer(2),
+        "first_block_gaps": Integer(1),
+        "lag_s": Optional(Real(0.0, None)),
+        "n_permutations": Integer(1),
+        "bets": ListOf(Real(0.0, None, closed="neither")),
+    }
+    """Declared constraints of the numeric parameters (:mod:`thomas.params`)."""
+
     def __post_init__(self) -> None:
-        if not 0.0 < self.alpha < 1.0:
-            raise InputError(f"alpha must be in (0, 1), got {self.alpha}")
-        if isinstance(self.block_gaps, bool) or int(self.block_gaps) != self.block_gaps or self.block_gaps < 2:
-            raise InputError(f"block_gaps must be an integer >= 2, got {self.block_gaps!r}", option="block_gaps")
-        if self.lag_s is not None and not self.lag_s >= 0:
-            raise InputError(f"lag_s must be >= 0, got {self.lag_s}")
-        if int(self.n_permutations) != self.n_permutations or self.n_permutations < 1:
-            raise InputError(f"n_permutations must be a positive integer, got {self.n_permutations}")
-        if not self.bets or any(not b > 0 for b in self.bets):
-            raise InputError(f"bets must be positive, got {self.bets}")
-        if isinstance(self.first_block_gaps, bool) or int(self.first_block_gaps) != self.first_block_gaps \
-                or self.first_block_gaps < 1:
-            raise InputError(f"first_block_gaps must be an integer >= 1, got {self.first_block_gaps!r}",
-                             option="first_block_gaps")
+        for name, constraint in self._parameter_constraints.items():
+            check(name, getattr(self, name), constraint)
+        if not self.bets:
+            raise refuse("bets", "at least one bet size", self.bets)
         self.block_gaps = int(self.block_gaps)
         self.first_block_gaps = int(self.first_block_gaps)
         self.n_redraws = int(self.n_permutations)

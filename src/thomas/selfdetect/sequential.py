@@ -62,6 +62,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from thomas.errors import InputError
+from thomas.params import Integer, ListOf, Optional, Real, check, refuse
 from thomas.selfdetect.schedule import RenewalLaw
 from thomas.selfdetect.variables import (
     DelayBinning,
@@ -189,19 +190,22 @@ class RedrawBetting:
     seed: int = 0
     keep_history: bool = True
 
+    _parameter_constraints = {
+        "alpha": Real(0.0, 1.0, closed="neither"),
+        "block_s": Real(0.0, None, closed="neither"),
+        "lag_s": Optional(Real(0.0, None)),
+        "n_redraws": Integer(1),
+        "bets": ListOf(Real(0.0, None, closed="neither")),
+    }
+    """Declared constraints of the numeric parameters (:mod:`thomas.params`)."""
+
     def __post_init__(self) -> None:
         if not isinstance(self.law, RenewalLaw):
             raise InputError(f"law must be a RenewalLaw (thomas.selfdetect.schedule), got {self.law!r}")
-        if not 0.0 < self.alpha < 1.0:
-            raise InputError(f"alpha must be in (0, 1), got {self.alpha}")
-        if not self.block_s > 0:
-            raise InputError(f"block_s must be > 0, got {self.block_s}")
-        if self.lag_s is not None and not self.lag_s >= 0:
-            raise InputError(f"lag_s must be >= 0, got {self.lag_s}")
-        if int(self.n_redraws) != self.n_redraws or self.n_redraws < 1:
-            raise InputError(f"n_redraws must be a positive integer, got {self.n_redraws}")
-        if not self.bets or any(not b > 0 for b in self.bets):
-            raise InputError(f"bets must be positive, got {self.bets}")
+        for name, constraint in self._parameter_constraints.items():
+            check(name, getattr(self, name), constraint)
+        if not self.bets:
+            raise refuse("bets", "at least one bet size", self.bets)
         self._rng = np.random.default_rng(self.seed)
         self._states: dict[str, _FeatureState] = {}
         self._next_block = 0
