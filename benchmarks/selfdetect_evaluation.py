@@ -26,9 +26,8 @@ import pandas as pd
 from thomas.experiments.babbling import record_babbling
 from thomas.selfdetect.delay import StoytchevClassifier
 from thomas.selfdetect.estimator import SelfDetector
-from thomas.selfdetect.schedule import UniformGaps
 from thomas.selfdetect.variables import DEFAULT_FALSE_MOVE_RATE, DEFAULT_WINDOW_S, MovementThreshold
-from thomas.sim.babbling import BABBLING_DESIGNS, MAX_GAP_S, MIN_GAP_S
+from thomas.sim.babbling import BABBLING_DESIGNS
 
 #: Which of the robot's joints move each of its markers (assets/arm.xml): a marker on a link moves
 #: with the joints between the base and that link, except a joint whose axis passes through the
@@ -64,7 +63,7 @@ def evaluate_run(run, seed: int, false_move_rate: float = DEFAULT_FALSE_MOVE_RAT
         else:
             options = {}
             if method == "schedule-redraw":  # the robot knows its babbling law
-                options = {"law": UniformGaps(MIN_GAP_S, MAX_GAP_S)}
+                options = {"law": run.law}
             test, _, correction = method.partition("+")
             detector = SelfDetector(
                 test=test, correction=correction or "bh", estimate_delay=method in JOINT_METHODS, seed=seed,
