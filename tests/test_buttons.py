@@ -191,9 +191,9 @@ def test_cli_rejects_impossible_settings_with_exit_2(tmp_path):
         (["--landing", "gaussian"], "point, distribution"),
         (["--exploit-criterion", "greedy"], "seed, ring"),
         (["--candidates", "0"], "--candidates"),
-        (["--candidates", "1000000000"], "--candidates must be in 1 .. 100000"),
-        (["--eval-pushes", "99999999"], "--eval-pushes must be in 0 .. 10000"),
-        (["--pushes", "10000000"], "--pushes must be at most"),
+        (["--candidates", "1000000000"], "--candidates: must be an integer in [1, 100000], got 1000000000"),
+        (["--eval-pushes", "99999999"], "--eval-pushes: must be an integer in [0, 10000], got 99999999"),
+        (["--pushes", "10000000"], "--pushes: must be an integer in [1, 1000000], got 10000000"),
         (["--switch-threshold", "-0.1"], "--switch-threshold"),
         (["--switch-patience", "0"], "--switch-patience"),
     ):

@@ -166,7 +166,7 @@ def test_cli_rejects_bad_refine_with_exit_2_and_writes_nothing(tmp_path):
     from thomas.cli import app
 
     runner = CliRunner()
-    for arguments, message in ((["--refine", "-1"], "--refine must be in 0 .. 100000; got -1"),
+    for arguments, message in ((["--refine", "-1"], "--refine: must be an integer in [0, 100000], got -1"),
                                (["--refine", "5", "--landing", "point"], "--refine needs --landing distribution")):
         out = tmp_path / "out"
         result = runner.invoke(app, ["buttons", *arguments, "--out", str(out)])

@@ -332,7 +332,7 @@ OPTION_CASES = {
     "selfdetect": ["--alpha", "--bin-width", "--cap", "--seed"],
     "babble": ["--duration", "--fps", "--alpha", "--seed"],
     "buttons": ["--smoothing", "--seed", "--panel-seed", "--pushes", "--candidates"],
-    "demo": ["--babbling-s", "--seed", "--pushes"],
+    "demo": ["--duration", "--babbling-s", "--seed", "--pushes"],
     "phase detect": ["--bic-margin", "--max-width", "--seed", "--bootstrap"],
 }
 

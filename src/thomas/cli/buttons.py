@@ -7,8 +7,9 @@ import typer
 
 from thomas.cli import app, console, err_console, reports_input_errors
 from thomas.cli.options import _check_number, _check_output_file, _check_output_folder, _check_seed
+from thomas.cli.tables import print_table
 from thomas.errors import InputError, require_extra
-from thomas.params import BUDGET
+from thomas.params import BUDGET, Integer, check
 
 MAX_CANDIDATES = BUDGET.candidates
 """Most candidate behaviours per push (each is an LWPR prediction and a landing distribution)."""
@@ -63,6 +64,8 @@ def buttons(
         "press", "--labels",
         help="Visual-model labels: press (outcomes per pressed patch) or audio-density (the prior work's "
              "thresholded density of auditory events along the fingertip's track)."),
+    as_json: bool = typer.Option(False, "--json", help="Print the evaluation and summary as JSON "
+                                 "instead of a table."),
 ) -> None:
     """Learn to detect and press doorbell buttons (seed Figs. 5-8); writes Parquet + figures."""
     from pathlib import Path
@@ -74,15 +77,10 @@ def buttons(
     if strategy not in available_strategies():
         raise InputError(f"--strategy: unknown strategy {strategy!r}; valid: "
                          f"{', '.join(available_strategies())}")
-    if pushes < 1:
-        raise InputError(f"--pushes must be at least 1 training push; got {pushes}")
+    check("--pushes", pushes, Integer(1, MAX_PUSHES))
     _check_number("--smoothing", smoothing, at_least=0.0)
-    if candidates < 1 or candidates > MAX_CANDIDATES:
-        raise InputError(f"--candidates must be in 1 .. {MAX_CANDIDATES}; got {candidates}")
-    if eval_pushes < 0 or eval_pushes > MAX_EVAL_PUSHES:
-        raise InputError(f"--eval-pushes must be in 0 .. {MAX_EVAL_PUSHES}; got {eval_pushes}")
-    if pushes > MAX_PUSHES:
-        raise InputError(f"--pushes must be at most {MAX_PUSHES} (each push is a simulated reach); got {pushes}")
+    check("--candidates", candidates, Integer(1, MAX_CANDIDATES))
+    check("--eval-pushes", eval_pushes, Integer(0, MAX_EVAL_PUSHES))
     from thomas.exploration import EXPLOITATION_CRITERIA, LANDING_MODES
     from thomas.exploration.uncertainty_then_exploit import (
         DEFAULT_SWITCH_PATIENCE,
@@ -95,10 +93,10 @@ def buttons(
         raise InputError(f"--exploit-criterion: unknown criterion {exploit_criterion!r}; valid: "
                          f"{', '.join(EXPLOITATION_CRITERIA)}")
     _check_number("--switch-threshold", switch_threshold, at_least=0.0)
-    if switch_patience is not None and switch_patience < 1:
-        raise InputError(f"--switch-patience must be at least 1; got {switch_patience}")
-    if refine is not None and (refine < 0 or refine > MAX_CANDIDATES):
-        raise InputError(f"--refine must be in 0 .. {MAX_CANDIDATES}; got {refine}")
+    if switch_patience is not None:
+        check("--switch-patience", switch_patience, Integer(1))
+    if refine is not None:
+        check("--refine", refine, Integer(0, MAX_CANDIDATES))
     if refine is not None and refine > 0 and landing != "distribution":
         raise InputError(f"--refine needs --landing distribution (it refines landing-aware decisions); "
                          f"got --landing {landing}")
@@ -129,10 +127,13 @@ def buttons(
         try:
             chosen_checkpoints = {int(v) for v in checkpoints_option.split(",") if v.strip()}
         except ValueError:
-            raise InputError(f"--checkpoints: expected comma-separated integers; got {checkpoints_option!r}") \
-                from None
-        if not chosen_checkpoints or min(chosen_checkpoints) < 0 or max(chosen_checkpoints) > pushes:
-            raise InputError(f"--checkpoints must be integers in 0 .. --pushes ({pushes}); got {checkpoints_option!r}")
+            raise InputError(f"must be comma-separated integers, got {checkpoints_option!r}",
+                             option="--checkpoints") from None
+        if not chosen_checkpoints:
+            raise InputError(f"must be comma-separated integers, got {checkpoints_option!r}",
+                             option="--checkpoints")
+        for value in sorted(chosen_checkpoints):
+            check("--checkpoints", value, Integer(0, pushes))
     _check_output_folder("--out", out)
     require_extra("sim", "thomas buttons")
     from thomas.buttons.figures import write_figures
@@ -172,6 +173,15 @@ def buttons(
     folder = Path(out)
     paths = save_result(result, folder)
     figures = write_figures(folder)
+    if as_json:
+        import json
+
+        from thomas.buttons.storage import SUMMARY_FILE
+
+        print(json.dumps({"out": str(folder), "summary": json.loads((folder / SUMMARY_FILE).read_text()),
+                          "evaluation": json.loads(result.evaluation.to_json(orient="records")),
+                          "files": [str(path) for path in [*paths.values(), *figures.values()]]}))
+        return
     from rich.table import Table
 
     table = Table(title=f"buttons: {strategy}, {pushes} pushes, seed {seed}")
@@ -189,7 +199,7 @@ def buttons(
                       f"{row.get('lookalike_ap_mean', float('nan')):.3f}",
                       f"{row.get('log_loss_bits_mean', float('nan')):.3f}",
                       f"{row.get('h_m_given_v_reachable_bits', float('nan')):.4f}")
-    console.print(table)
+    print_table(table, console)
     reliable = result.summary["pushes_to_first_reliable"]
     console.print(f"first reliable press after {reliable if reliable is not None else '(never)'} pushes")
     if result.summary.get("switch_push") is not None:

@@ -5,27 +5,43 @@ from __future__ import annotations
 import typer
 from rich.text import Text
 
-from thomas.cli import app, console, reports_input_errors
+from thomas.cli import app, console, err_console, reports_input_errors
 from thomas.cli.options import _check_number, _check_output_folder, _check_seed, _output_folder
 from thomas.errors import InputError, require_extra
 from thomas.params import BUDGET, Choice, Integer, check
+
+DEFAULT_DURATION_S = 60.0
+"""Seconds of motor babbling of the demo's self-detection stage (``--duration``)."""
+
 
 @app.command("demo")
 @reports_input_errors
 def demo(
     out: str = typer.Option("runs/demo", "--out", help="Output folder for the report and runs."),
-    babbling_s: float = typer.Option(60.0, "--babbling-s", help="Motor-babbling duration, seconds."),
+    duration: float = typer.Option(DEFAULT_DURATION_S, "--duration",
+                                   help="Seconds of motor babbling (the self-detection stage), as in "
+                                   "`thomas babble`."),
+    babbling_s: float = typer.Option(None, "--babbling-s", hidden=True,
+                                     help="Old name of --duration."),
     pushes: int = typer.Option(150, "--pushes", help="Training pushes of the button run."),
     strategy: str = typer.Option("uncertainty_reduction", "--strategy", help="Exploration strategy."),
     seed: int = typer.Option(0, "--seed", help="Seeds every stage."),
     panel_family: str = typer.Option("classic", "--panel-family",
                                      help="Panel family of the button run: classic or realistic."),
+    as_json: bool = typer.Option(False, "--json", help="Print the report's path and the files "
+                                 "written as JSON (no progress bars)."),
 ) -> None:
     """Self-detection, button learning and phase analysis in one run; writes OUT/report.md."""
     from thomas.experiments.demo import DemoSettings, run_demo
     from thomas.exploration import available_strategies
 
-    _check_number("--babbling-s", babbling_s, above=0.0, at_most=BUDGET.simulated_s)
+    duration_option = "--duration"
+    if babbling_s is not None:  # the old name: still accepted
+        if duration != DEFAULT_DURATION_S:
+            raise InputError("the old name of --duration; give one of them",
+                             option="--babbling-s")
+        duration, duration_option = babbling_s, "--babbling-s"
+    _check_number(duration_option, duration, above=0.0, at_most=BUDGET.simulated_s)
     check("--pushes", pushes, Integer(1, BUDGET.pushes))
     check("--strategy", strategy, Choice(available_strategies()))
     _check_seed("--seed", seed)
@@ -37,8 +53,16 @@ def demo(
     _check_output_folder("--out", out)
     require_extra("sim", "thomas demo")
     require_extra("io", "thomas demo (it records MCAP)")
-    settings = DemoSettings(babbling_s=babbling_s, pushes=pushes, strategy=strategy, seed=seed,
+    settings = DemoSettings(babbling_s=duration, pushes=pushes, strategy=strategy, seed=seed,
                             panel_family=panel_family)
-    with _output_folder(out):
-        report = run_demo(out, settings)
+    if duration_option == "--babbling-s":
+        err_console.print("note: --babbling-s is now --duration", markup=False, highlight=False)
+    with _output_folder(out) as folder:
+        report = run_demo(folder, settings, progress=not as_json)
+    if as_json:
+        import json
+
+        files = sorted(str(path.relative_to(folder)) for path in folder.rglob("*") if path.is_file())
+        print(json.dumps({"out": str(folder), "report": str(report), "files": files}))
+        return
     console.print(Text.assemble("demo report: ", (str(report), "bold")))

@@ -6,11 +6,11 @@ from __future__ import annotations
 from pathlib import Path
 
 import typer
-from rich.console import Console
 from rich.text import Text
 
 from thomas.cli import app, console, err_console, reports_input_errors
 from thomas.cli.options import _check_number, _check_output_file, _check_output_folder, _check_seed, _output_folder
+from thomas.cli.tables import print_table
 from thomas.errors import InputError
 from thomas.params import Integer, check
 
@@ -76,7 +76,7 @@ def phase_detect(
         ci = "-" if r.ci is None else f"[{format_step(r.ci[0], span)}, {format_step(r.ci[1], span)}]"
         view.add_row(Text(r.run), "yes" if r.transition else "no", format_step(r.onset, span), ci,
                      fmt(r.width), str(r.best_smooth_model), fmt(r.delta_bic))
-    Console(width=max(console.width, 120)).print(view)  # onsets at full width, not cut with "…"
+    print_table(view, console)
     if plot:
         console.print(f"figure: {plot}", markup=False, highlight=False)
 
@@ -90,6 +90,8 @@ def phase_study(
     out: str = typer.Option(..., "--out", "-o", help="Folder for report.md, tables, figures."),
     flags: bool = typer.Option(True, "--flags/--no-flags", help="Compute catastrophe flags."),
     seed: int = typer.Option(0, "--seed", help="Seed of bootstraps, jitter and surrogates."),
+    as_json: bool = typer.Option(False, "--json", help="Print the summary, flags and coincidence "
+                                 "tables as JSON."),
 ) -> None:
     """Transitions per config and metric of a sweep, their coincidence, flags; writes a report."""
     from pathlib import Path
@@ -118,6 +120,13 @@ def phase_study(
         if isinstance(error, InputError):
             raise
         raise InputError(str(error), path=source) from None
+    if as_json:
+        import json
+
+        tables = {name: json.loads(getattr(study, name).to_json(orient="records"))
+                  for name in ("summary", "flags", "coincidence")}
+        print(json.dumps({"report": str(report), **tables}))
+        return
     console.print(f"report: {report}", markup=False, highlight=False)
 
 
@@ -173,6 +182,6 @@ def phase_control_study(
         table.add_row(*(Text(markdown_cell(value)) for value in (
             row.flag, row.experiment, row.memory, row.measure, row.value, row.p_value,
             row.evidence, row.as_predicted)))
-    console.print(table)
+    print_table(table, console)
     console.print(f"primary flags shown; all {len(flags)} rows: {written['flags']}; report: "
                   f"{written['report']}", markup=False, highlight=False)

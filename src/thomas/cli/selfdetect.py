@@ -6,21 +6,35 @@ import contextlib
 from pathlib import Path
 
 import typer
-from rich.console import Console
 from rich.text import Text
 
 from thomas.cli import app, console, err_console, reports_input_errors
 from thomas.cli.options import _check_number, _check_output_file, _check_output_folder, _check_seed, _output_folder
+from thomas.cli.tables import print_table
 from thomas.errors import InputError, require_extra
 from thomas.params import BUDGET
 
-_SELFDETECT_TESTS = ("gap-permutation", "circular-shift", "schedule-redraw", "g-test", "p-star")
-"""``--test`` choices of ``selfdetect`` and ``babble``: each within alpha on the null benchmark of
-``docs/selfdetect.md`` except ``g-test``, the iid baseline (transfer entropy was not: left out)."""
+UNOFFERED_TESTS = ("transfer-entropy",)
+"""Tests of :data:`thomas.selfdetect.TESTS` that ``selfdetect`` and ``babble`` do not offer: not
+within alpha on the null benchmark of ``docs/selfdetect.md``."""
 MAX_SIMULATED_S = BUDGET.simulated_s
-"""Longest simulated babbling (``--duration``, ``--babbling-s``): one day of robot time."""
+"""Longest simulated babbling (``--duration``): one day of robot time."""
 MAX_FPS = BUDGET.fps
 """Fastest simulated camera (``--fps``)."""
+
+
+def _offered_tests() -> tuple[str, ...]:
+    """``--test`` choices of ``selfdetect`` and ``babble``: the registry's tests, each within alpha on
+    the null benchmark of ``docs/selfdetect.md`` except ``g-test`` (the iid baseline)."""
+    from thomas.selfdetect import TESTS
+
+    return tuple(name for name in TESTS if name not in UNOFFERED_TESTS)
+
+
+def _check_choice(option: str, value: str, choices) -> None:
+    """``unknown --test 'x'; choose one of a, b`` unless ``value`` is one of ``choices``."""
+    if value not in choices:
+        raise InputError(f"unknown {option} {value!r}; choose one of {', '.join(choices)}")
 
 
 def _check_delay_binning(bin_width: float, cap: float) -> None:
@@ -97,14 +111,13 @@ def _selfdetect_report(detector, *, as_json: bool, source: dict) -> None:
             delay,
             Text(",".join(r.joints)),
         )
-    wide = Console(width=max(console.width, 112))  # the table is unreadable folded into 80 columns
-    wide.print(table)
+    print_table(table, console)
     if sequential:
-        wide.print("self: declared by the anytime-valid test by the end (? = undecided: too few frames); decided s: "
-                   "when it was declared, commands: commands issued by then", style="dim")
+        console.print("self: declared by the anytime-valid test by the end (? = undecided: too few frames); "
+                      "decided s: when it was declared, commands: commands issued by then", style="dim")
     else:
-        wide.print("self: decision on the whole recording (? = undecided: too few frames); decided s: when the "
-                   "stream monitor (alpha split over looks) declared it", style="dim")
+        console.print("self: decision on the whole recording (? = undecided: too few frames); decided s: "
+                      "when the stream monitor (alpha split over looks) declared it", style="dim")
 
 
 @app.command("selfdetect")
@@ -119,7 +132,8 @@ def selfdetect(
     alpha: float = typer.Option(0.05, "--alpha", help="Error level: P(any false self) for gap-permutation and "
                                 "schedule-redraw; the false discovery rate (bh) or family-wise error (holm) "
                                 "of the others."),
-    correction: str = typer.Option("bh", "--correction", help="bh (FDR) | holm (family-wise error)."),
+    correction: str = typer.Option("bh", "--correction", help="bh | by (false discovery rate; by under any "
+                                   "dependence) | holm | bonferroni (family-wise error)."),
     as_json: bool = typer.Option(False, "--json", help="Print JSON instead of a table."),
     plot: str = typer.Option(None, "--plot", help="Draw evidence over time (Fig. 4c) to this image file."),
     commands_topic: str = typer.Option("/thomas/commands", "--commands-topic", help="MCAP / bag topic."),
@@ -143,11 +157,11 @@ def selfdetect(
     from thomas.selfdetect import SelfDetector, load_recording
     from thomas.selfdetect.variables import DelayBinning
 
-    if test not in _SELFDETECT_TESTS:
-        raise InputError(f"unknown --test {test!r}; choose one of {', '.join(_SELFDETECT_TESTS)}")
+    from thomas.information.significance import available_corrections
+
+    _check_choice("--test", test, _offered_tests())
     _check_number("--alpha", alpha, above=0.0, below=1.0)
-    if correction not in ("bh", "holm"):
-        raise InputError(f"unknown --correction {correction!r}; choose bh or holm")
+    _check_choice("--correction", correction, available_corrections())
     _check_delay_binning(bin_width, cap)
     _check_seed("--seed", seed)
     _check_output_file("--plot", plot, figure=True)
@@ -249,8 +263,9 @@ def babble(
         help="Test used for the report. Default schedule-redraw: the robot knows the law it babbles by, "
         "so the test is exact and decides as soon as the evidence allows.",
     ),
-    alpha: float = typer.Option(0.05, "--alpha", help="Error level: P(any false self) for schedule-redraw and "
-                                "gap-permutation; the false discovery rate (bh) of the others."),
+    alpha: float = typer.Option(0.05, "--alpha", help="Error level. The default test (schedule-redraw) and "
+                                "gap-permutation control the family-wise error, P(any false self), at "
+                                "every look; the others the false discovery rate (BH)."),
     as_json: bool = typer.Option(False, "--json", help="Print JSON instead of a table."),
     record_video: bool = typer.Option(False, "--record-video", help="Also write video.mp4 and truth.npz "
                                       "(per-pixel share of frames showing our arm / the other arm)."),
@@ -267,8 +282,7 @@ def babble(
         raise InputError(f"unknown --tracking {tracking!r}; choose image or projected")
     if babbling not in ("all", "subset", "single", "active"):
         raise InputError(f"unknown design {babbling!r}; choose all, subset, single or active", option="--babbling")
-    if test not in _SELFDETECT_TESTS:
-        raise InputError(f"unknown --test {test!r}; choose one of {', '.join(_SELFDETECT_TESTS)}")
+    _check_choice("--test", test, _offered_tests())
     _check_number("--duration", duration, above=0.0, at_most=MAX_SIMULATED_S)
     _check_number("--fps", fps, above=0.0, at_most=MAX_FPS)
     _check_number("--alpha", alpha, above=0.0, below=1.0)
