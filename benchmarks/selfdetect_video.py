@@ -14,9 +14,10 @@
    With ``--swap-commands``: each run's video against the *next* run's commands (an independent
    schedule of the same law): no region should be self; the number of runs with any region in
    the BH set and the regions and pixels declared.
-2. Speed (the first run): decoding + detection against real time, and against
-   the plain reference in the same process: keep the whole (frames x regions) M matrix and test each
-   moving region with the circular shift of the significance engine
+2. Speed (the first run, :func:`speed`): ``thomas selfdetect``'s own path (decoding and detection
+   interleaved) against real time, in wall-clock and in CPU seconds; decoding alone; and the
+   detector against the plain reference in the same process: keep the whole (frames x regions) M
+   matrix and test each moving region with the circular shift of the significance engine
    (:func:`thomas.information.significance.circular_shift_mi`, masked FFT) -- the batch version of
    the same question, whose memory grows with the video.
 3. Calibration (``--null N``): N synthetic videos (``thomas.selfdetect.synthetic_video``, 120 x 90,
@@ -167,32 +168,60 @@ def plain_reference(frames, commands_s: np.ndarray, fps: float, motion: RegionMo
     return flags, moved.nbytes
 
 
-def speed(video: Path, commands: pd.DataFrame, repeats: int = 2) -> dict:
+def cpu_seconds() -> float:
+    """CPU seconds (user + system) of this process and of its finished children (the ffmpeg decoder)."""
+    import resource
+
+    own, children = resource.getrusage(resource.RUSAGE_SELF), resource.getrusage(resource.RUSAGE_CHILDREN)
+    return own.ru_utime + own.ru_stime + children.ru_utime + children.ru_stime
+
+
+def speed(video: Path, commands: pd.DataFrame, repeats: int = 3) -> dict:
+    """Seconds of processing per second of video, four ways, each the best of ``repeats``.
+
+    ``decode_s``: ffmpeg alone; ``stream_s``: the detector on frames decoded beforehand;
+    ``reference_s``: the plain reference (:func:`plain_reference`) on the same frames;
+    ``end_to_end_s``: :func:`segment_recording`, decoding and detection interleaved as in
+    ``thomas selfdetect`` (its wall-clock time, and the CPU seconds of the process and of ffmpeg,
+    which other jobs on the cores do not inflate as much).  The load average is the machine's at
+    the start: the wall-clock times are on cores it shares with that many runnable jobs.
+    """
+    import os
+
     commands_s = np.unique(commands["t"].to_numpy(float))
     source = VideoFile(video, downscale=DEFAULT_DOWNSCALE)
     motion = RegionMotion(patch_px=DEFAULT_PATCH_PX // DEFAULT_DOWNSCALE)
     binning = DelayBinning()
     decoded = list(source)
     duration = (len(decoded) - 1) / source.info.fps
-    stream_s, reference_s, decode_s = [], [], []
+    load = os.getloadavg()[0]
+    times = {"decode_s": [], "stream_s": [], "reference_s": [], "end_to_end_s": [], "end_to_end_cpu_s": []}
     for _ in range(repeats):
         started = time.perf_counter()
         for _ in VideoFile(video, downscale=DEFAULT_DOWNSCALE):
             pass
-        decode_s.append(time.perf_counter() - started)
+        times["decode_s"].append(time.perf_counter() - started)
         started = time.perf_counter()
         detector = RegionSelfDetector(motion=motion, binning=binning, cleanup=False).fit(
             decoded, commands_s, source.info.fps)
-        stream_s.append(time.perf_counter() - started)
+        times["stream_s"].append(time.perf_counter() - started)
         started = time.perf_counter()
         flags, matrix_bytes = plain_reference(decoded, commands_s, source.info.fps, motion, binning)
-        reference_s.append(time.perf_counter() - started)
+        times["reference_s"].append(time.perf_counter() - started)
+        cpu_before = cpu_seconds()
+        segmentation = segment_recording(commands, video)
+        times["end_to_end_cpu_s"].append(cpu_seconds() - cpu_before)
+        times["end_to_end_s"].append(segmentation.processing_s)
+    best = {name: min(values) for name, values in times.items()}
     stream_flags = detector.results_.bh_mask.ravel()
-    agree = float((stream_flags == flags).mean())
-    return {"video_s": duration, "decode_s": min(decode_s), "stream_s": min(stream_s),
-            "reference_s": min(reference_s), "realtime_x": duration / (min(decode_s) + min(stream_s)),
-            "stream_vs_reference": min(reference_s) / min(stream_s), "reference_matrix_mb": matrix_bytes / 1e6,
-            "same_decision_share": agree, "stream_self": int(stream_flags.sum()), "reference_self": int(flags.sum())}
+    return {"video_s": duration, "load_average": round(load, 1), **{k: round(v, 3) for k, v in best.items()},
+            "end_to_end_s_all": [round(v, 2) for v in times["end_to_end_s"]],
+            "realtime_x": round(duration / best["end_to_end_s"], 1),
+            "realtime_x_cpu": round(duration / best["end_to_end_cpu_s"], 1),
+            "stream_vs_reference": round(best["reference_s"] / best["stream_s"], 2),
+            "reference_matrix_mb": round(matrix_bytes / 1e6, 1),
+            "same_decision_share": round(float((stream_flags == flags).mean()), 4),
+            "stream_self": int(stream_flags.sum()), "reference_self": int(flags.sum())}
 
 
 def calibration(n_videos: int, duration_s: float, first_seed: int = 1000) -> dict:
