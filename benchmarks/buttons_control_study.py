@@ -201,7 +201,8 @@ def load(paths) -> tuple[pd.DataFrame, pd.DataFrame, pd.DataFrame]:
             if not line.strip():
                 continue
             record = json.loads(line)
-            key = {"seed": record["seed"], "family": record["family"]}
+            key = {"seed": record["seed"], "family": record["family"],
+                   "run": f"{record['family']}:{record['seed']}"}
             runs.append({**key, "trained_success": record["trained_success"],
                          "seconds": record["seconds"]})
             sweep += [{**key, **row} for row in record["sweep"]]
@@ -264,7 +265,7 @@ def per_run_tables(sweep: pd.DataFrame, perturb: pd.DataFrame) -> tuple[pd.DataF
     for (family, seed), run in sweep.groupby(["family", "seed"], sort=True):
         run = run.sort_values("block")
         up, down = run[run.branch == "up"], run[run.branch == "down"]
-        entry = {"family": family, "seed": seed}
+        entry = {"family": family, "seed": seed, "run": f"{family}:{seed}"}
         for measure in MEASURES:
             entry[f"area_{measure}"] = loop_area(up.amplitude_px, up[measure], down.amplitude_px,
                                                  down[measure], grid=LOOP_GRID_PX)
@@ -285,7 +286,8 @@ def per_run_tables(sweep: pd.DataFrame, perturb: pd.DataFrame) -> tuple[pd.DataF
         curve = np.array([row[f"success_{p}"] for p in pushes], dtype=float)
         half = next((p for p, v in zip(pushes, curve) if v >= row.after + drop / 2), None)
         to90 = 0 if row.after >= 0.9 else next((p for p, v in zip(pushes, curve) if v >= 0.9), None)
-        recovery.append({"family": row.family, "seed": row.seed, "move_px": row.move_px,
+        recovery.append({"family": row.family, "seed": row.seed, "run": row.run,
+                         "move_px": row.move_px,
                          "before": row.before, "after": row.after, "drop_success": drop,
                          "chi_per_px": drop / row.move_px if row.move_px > 0 else np.nan,
                          "half_recovery_pushes": (half if drop > 0 else np.nan) if half is not None
@@ -294,6 +296,16 @@ def per_run_tables(sweep: pd.DataFrame, perturb: pd.DataFrame) -> tuple[pd.DataF
                          "pushes_to_90": np.nan if to90 is None else to90,
                          "forgotten_cells": row.forgotten_cells})
     return pd.DataFrame(loops), pd.DataFrame(recovery)
+
+
+MIN_RUNS_PER_GROUP = 5
+POOLED = "pooled"
+"""With fewer runs than ``MIN_RUNS_PER_GROUP`` in a family, the per-family statistics are also
+computed over both families together (amendment, ``docs/research-question.md``)."""
+
+
+def _group(frame: pd.DataFrame, family: str) -> pd.DataFrame:
+    return frame if family == POOLED else frame[frame.family == family]
 
 
 def analyse(sweep: pd.DataFrame, perturb: pd.DataFrame, *, seed: int = 0) -> dict:
@@ -309,10 +321,11 @@ def analyse(sweep: pd.DataFrame, perturb: pd.DataFrame, *, seed: int = 0) -> dic
     loops, recovery = per_run_tables(sweep, perturb)
     rows, phase_rows, controls = [], [], []
     families = sorted(sweep.family.unique())
-    for family in families:
-        part = sweep[sweep.family == family]
+    groups = families + ([POOLED] if min(loops.family.value_counts()) < MIN_RUNS_PER_GROUP else [])
+    for family in groups:
+        part = _group(sweep, family)
         up = part[part.branch == "up"]
-        curves = up.assign(run=up.seed.astype(str), step=up.amplitude_px.astype(float))
+        curves = up.assign(step=up.amplitude_px.astype(float))
         for measure in MEASURES:
             results = PhaseDetector(seed=int(rng.integers(2**31))).detect(
                 curves[["run", "step", measure]], metric=measure)
@@ -373,7 +386,7 @@ def analyse(sweep: pd.DataFrame, perturb: pd.DataFrame, *, seed: int = 0) -> dic
                              "switch", None, None, 0, "absent", False,
                              "fewer than half of the runs ever leave the memory", descriptive=True))
         # hysteresis
-        lf = loops[loops.family == family]
+        lf = _group(loops, family)
         for measure, predicted in (("memory_p_chosen", ("present, negative (forgetting)", True)),
                                    ("success", ("absent (ceiling)", False))):
             p, n = _wilcoxon(lf[f"area_{measure}"])
@@ -401,13 +414,13 @@ def analyse(sweep: pd.DataFrame, perturb: pd.DataFrame, *, seed: int = 0) -> dic
     # divergence: the splitting factor (panel family)
     if len(families) == 2:
         a, b = (loops[loops.family == f][f"area_{PRIMARY_MEASURE}"].dropna() for f in families)
-        p = float(mannwhitneyu(a, b).pvalue) if len(a) >= 5 and len(b) >= 5 else None
+        p = float(mannwhitneyu(a, b).pvalue) if len(a) >= 3 and len(b) >= 3 else None
         rows.append(_row("divergence", ",".join(families), PRIMARY_MEASURE, "loop area across the "
                          "splitting factor (panel family); Mann-Whitney (Kruskal-Wallis of two "
                          "groups)", float(np.median(a) - np.median(b)), p, len(a) + len(b),
                          "absent", False, primary=True))
         a, b = (loops[loops.family == f].d_off_px.dropna() for f in families)
-        p = float(mannwhitneyu(a, b).pvalue) if len(a) >= 5 and len(b) >= 5 else None
+        p = float(mannwhitneyu(a, b).pvalue) if len(a) >= 3 and len(b) >= 3 else None
         rows.append(_row("divergence", ",".join(families), PRIMARY_MEASURE, "amplitude at which "
                          "the memory is dropped on the way up, across families (difference of "
                          "medians, px); Mann-Whitney", float(np.median(a) - np.median(b)), p,
@@ -415,16 +428,17 @@ def analyse(sweep: pd.DataFrame, perturb: pd.DataFrame, *, seed: int = 0) -> dic
                              f"{f} {loops[loops.family == f].d_off_px.median():g} px"
                              for f in families)))
     # B: linear response and recovery
-    for family in families:
-        rf = recovery[(recovery.family == family) & (recovery.move_px > 0)]
-        loop = loops[loops.family == family]
+    for family in groups:
+        rf = _group(recovery, family)
+        rf = rf[rf.move_px > 0]
+        loop = _group(loops, family)
         d_star = float(np.nanmedian(loop.d_off_px))
         levels = sorted(rf.move_px.unique())
         if np.isfinite(d_star) and levels:
             nearest = min(levels[:-1] or levels, key=lambda d: abs(d - d_star))
             above = levels[levels.index(nearest) + 1] if nearest != levels[-1] else None
             if above is not None:
-                wide = rf.pivot_table(index="seed", columns="move_px", values="chi_per_px")
+                wide = rf.pivot_table(index="run", columns="move_px", values="chi_per_px")
                 p, n = _wilcoxon(wide[nearest] - wide[above], alternative="greater")
                 rows.append(_row("divergence of linear response", family, "success",
                                  f"chi = (before - after) / d0 at d0 = {nearest:g} px (nearest "
@@ -445,7 +459,8 @@ def analyse(sweep: pd.DataFrame, perturb: pd.DataFrame, *, seed: int = 0) -> dic
                              f"{d:g} {rf[rf.move_px == d].half_recovery_pushes.median():.0f}/"
                              f"{rf[(rf.move_px == d) & (rf.drop_success > 0)].half_recovery_censored.mean():.2f}"
                              for d in levels)))
-        control = recovery[(recovery.family == family) & (recovery.move_px == 0)]
+        control = _group(recovery, family)
+        control = control[control.move_px == 0]
         controls.append({"control": f"B, d0 = 0 (no move), {family}",
                          "quantity": "runs whose success right after the non-move is below 0.9, "
                                      "and memory cells forgotten (false alarms)",
