@@ -14,6 +14,7 @@ from collections.abc import Callable, Sequence
 import pandas as pd
 
 from thomas.errors import InputError
+from thomas.registry import Registry
 
 ExperimentFn = Callable[[dict, int], pd.DataFrame]
 
@@ -21,7 +22,8 @@ SELF_REGISTERING_MODULES = ("thomas.experiments.babbling", "thomas.buttons",
                             "thomas.experiments.studies")
 """Modules imported on a registry miss: they register their experiments when imported."""
 
-_REGISTRY: dict[str, ExperimentFn] = {}
+EXPERIMENTS: Registry[ExperimentFn] = Registry("experiment")
+"""Registered experiments by name (:func:`register_experiment`)."""
 _CHECKS: dict[str, Callable[[dict], None]] = {}
 
 
@@ -40,13 +42,13 @@ def register_experiment(name: str, fn: ExperimentFn | None = None, *, check: Cal
     """
 
     def decorate(function: ExperimentFn) -> ExperimentFn:
-        existing = _REGISTRY.get(name)
+        existing = EXPERIMENTS[name] if name in EXPERIMENTS else None
         same = existing is not None and (
             (existing.__module__, existing.__qualname__)
             == (function.__module__, function.__qualname__))
         if existing is not None and not same:
             raise ValueError(f"experiment {name!r} is already registered ({existing.__module__})")
-        _REGISTRY[name] = function
+        EXPERIMENTS.register(name, function, replace=True)  # the same function imported again
         if check is not None:
             _CHECKS[name] = check
         return function
@@ -57,7 +59,7 @@ def register_experiment(name: str, fn: ExperimentFn | None = None, *, check: Cal
 def available_experiments() -> list[str]:
     """Registered experiment names (after importing the self-registering modules that import)."""
     _import_self_registering()
-    return sorted(_REGISTRY)
+    return list(EXPERIMENTS.names())
 
 
 def _import_self_registering() -> None:
@@ -110,12 +112,9 @@ def get_experiment(name: str) -> ExperimentFn:
         if not callable(function):
             raise ValueError(f"experiment {name!r} is not callable")
         return function
-    if name not in _REGISTRY:
+    if name not in EXPERIMENTS:
         _import_self_registering()
-    try:
-        return _REGISTRY[name]
-    except KeyError:
-        raise ValueError(
-            f"unknown experiment {name!r}; registered: {', '.join(sorted(_REGISTRY))} "
-            "(or give 'package.module:function')"
-        ) from None
+    if name not in EXPERIMENTS:
+        unknown = EXPERIMENTS.unknown(name)
+        raise InputError(f"{unknown.message} (or give 'package.module:function')")
+    return EXPERIMENTS[name]

@@ -35,8 +35,10 @@ from thomas.experiments.sweep.spec import (
 )
 from thomas.io.atomic import write_json_atomic, write_parquet_atomic
 from thomas.io.lock import FolderLock
+from thomas.params import Integer, check
+from thomas.registry import Registry
 
-ENGINES = {"local": LocalEngine, "ray": RayEngine}
+ENGINES: Registry[type[SweepEngine]] = Registry("engine", {"local": LocalEngine, "ray": RayEngine})
 """Sweep engines by name."""
 
 
@@ -66,15 +68,12 @@ def check_engine_options(name: str, *, workers=None, address=None,
     MissingExtraError
         ``"ray"`` without the ``ray`` extra installed.
     """
-    if name not in ENGINES:
-        raise InputError(f"unknown engine {name!r}; valid: {', '.join(sorted(ENGINES))}",
-                         option="--engine")
+    ENGINES.get(name, option="--engine")
     if name == "local" and address is not None:
         raise InputError("--address needs --engine ray", option="--address")
-    if workers is not None and (isinstance(workers, bool) or workers < 1):
-        raise InputError(f"must be at least 1, got {workers}", option="--workers")
-    if isinstance(max_attempts, bool) or max_attempts < 1:
-        raise InputError(f"must be at least 1, got {max_attempts}", option="--max-attempts")
+    if workers is not None:
+        check("--workers", workers, Integer(1))
+    check("--max-attempts", max_attempts, Integer(1))
     if name == "ray":
         from thomas.errors import require_extra
 
