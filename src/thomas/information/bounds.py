@@ -367,12 +367,15 @@ def _p_star_nats(n: int, a_nats: np.ndarray, n_x: int, n_y: int) -> np.ndarray:
     return np.where(excess > 0, np.exp(-2.0 * np.maximum(excess, 0.0) ** 2 / (n * c**2)), 1.0)
 
 
-P_STAR_FORMS = ("corrected", "seed")
-"""Forms of :func:`p_star`: ``"corrected"`` (default, derived here) and ``"seed"`` (as printed)."""
+P_STAR_FORMS = ("corrected", "proposal")
+"""Forms of :func:`p_star`: ``"corrected"`` (default, derived here) and ``"proposal"`` (as the
+proposal this project started from printed it)."""
+DEPRECATED_P_STAR_FORMS = {"seed": "proposal"}
+"""Old names of :data:`P_STAR_FORMS`, still accepted with a :class:`DeprecationWarning`."""
 
 
-def _p_star_seed(n: int, a_bits: np.ndarray) -> np.ndarray:
-    """The seed's printed ``6 exp(-N (a/3)² / (2 log₂² N))`` with ``a`` in bits, uncapped."""
+def _p_star_proposal(n: int, a_bits: np.ndarray) -> np.ndarray:
+    """The proposal's printed ``6 exp(-N (a/3)² / (2 log₂² N))`` with ``a`` in bits, uncapped."""
     if a_bits.ndim == 0:  # the scalar through math.exp, bit for bit the printed formula
         return np.asarray(6.0 * math.exp(-n * (float(a_bits) / 3.0) ** 2 / (2.0 * math.log2(n) ** 2)))
     return 6.0 * np.exp(-n * (a_bits / 3.0) ** 2 / (2.0 * math.log2(n) ** 2))
@@ -402,8 +405,9 @@ def p_star(n, a, n_x: int = 2, n_y: int = 2, base: float = 2.0, form: str = "cor
         "moved" and the number of delay bins; too small a value makes p* anti-conservative).
     base : float
         Units of ``a`` (2: bits).
-    form : {"corrected", "seed"}
-        ``"corrected"`` (default): the bound above. ``"seed"``: the seed document's printed
+    form : {"corrected", "proposal"}
+        ``"corrected"`` (default): the bound above. ``"proposal"`` (formerly ``"seed"``, still
+        accepted with a :class:`DeprecationWarning`): the proposal's printed
         ``6 exp(-N (a/3)² / (2 log₂² N))`` (``a`` in bits, ``N >= 2``), returned exactly, *not*
         capped at 1. It splits ``a`` equally over the three entropies of ``Î`` (union bound, a
         two-sided McDiarmid tail each, factor ``3 × 2``) with the constant ``2 log₂(N)/N`` and
@@ -414,14 +418,20 @@ def p_star(n, a, n_x: int = 2, n_y: int = 2, base: float = 2.0, form: str = "cor
     Returns
     -------
     float or numpy.ndarray
-        ``p*``: in [0, 1] for the corrected form; the seed form can exceed 1.
+        ``p*``: in [0, 1] for the corrected form; the proposal's form can exceed 1.
 
     Raises
     ------
     InputError
-        For an unknown ``form`` (the message lists the valid ones), ``n < 2`` with the seed
-        form, non-finite ``a``.
+        For an unknown ``form`` (the message lists the valid ones), ``n < 2`` with the
+        proposal's form, non-finite ``a``.
     """
+    if form in DEPRECATED_P_STAR_FORMS:
+        import warnings
+
+        warnings.warn(f"p_star(form={form!r}) is now form={DEPRECATED_P_STAR_FORMS[form]!r}",
+                      DeprecationWarning, stacklevel=2)
+        form = DEPRECATED_P_STAR_FORMS[form]
     if form not in P_STAR_FORMS:
         raise InputError(f"unknown p* form {form!r}; valid: {', '.join(P_STAR_FORMS)}")
     n = check("n", n, Integer(1))
@@ -430,10 +440,10 @@ def p_star(n, a, n_x: int = 2, n_y: int = 2, base: float = 2.0, form: str = "cor
     a_nats = np.asarray(a, dtype=float) * math.log(_check_base(base))
     if np.any(~np.isfinite(a_nats)):
         raise InputError(f"a must be finite, got {a!r}")
-    if form == "seed":
+    if form == "proposal":
         if n < 2:
-            raise InputError(f"the seed's p* divides by log2(N)^2 and needs N >= 2, got {n}")
-        value = _p_star_seed(n, np.asarray(a, dtype=float) * (math.log(_check_base(base)) / math.log(2.0)))
+            raise InputError(f"the proposal's p* divides by log2(N)^2 and needs N >= 2, got {n}")
+        value = _p_star_proposal(n, np.asarray(a, dtype=float) * (math.log(_check_base(base)) / math.log(2.0)))
     else:
         value = _p_star_nats(n, a_nats, n_x, n_y)
     return float(value) if value.ndim == 0 else value
