@@ -175,3 +175,15 @@ def test_buttons_json(tmp_path):
     evaluation = pd.read_parquet(out / "evaluation.parquet")
     assert [row["training_pushes"] for row in payload["evaluation"]] == evaluation["training_pushes"].tolist()
     assert str(out / "pushes.parquet") in payload["files"]
+
+
+def test_every_out_option_has_the_short_name():
+    import typer
+
+    group = typer.main.get_command(app)
+    commands = []
+    for name, command in group.commands.items():
+        commands += list(command.commands.values()) if hasattr(command, "commands") else [command]
+    outs = [p for c in commands for p in c.params if "--out" in p.opts]
+    assert len(outs) >= 8
+    assert all("-o" in p.opts for p in outs), [p.opts for p in outs]

@@ -23,7 +23,7 @@ def buttons(
     strategy: str = typer.Option("uncertainty_reduction", "--strategy", help="Exploration strategy."),
     pushes: int = typer.Option(200, "--pushes", help="Training pushes (>= 1)."),
     seed: int = typer.Option(0, "--seed", help="Seed of the run."),
-    out: str = typer.Option(..., "--out", help="Folder for Parquet results and figures."),
+    out: str = typer.Option(..., "--out", "-o", help="Folder for Parquet results and figures."),
     panel_seed: int = typer.Option(0, "--panel-seed", help="Training panel."),
     panel_family: str = typer.Option("classic", "--panel-family",
                                      help="Panel family of the training and novel panels: classic or realistic."),
@@ -211,7 +211,7 @@ def buttons(
 @app.command("panels")
 @reports_input_errors
 def panels(
-    out: str = typer.Option(..., "--out", help="Image file of the gallery (.png, .pdf, ...)."),
+    out: str = typer.Option(..., "--out", "-o", help="Image file of the gallery (.png, .pdf, ...)."),
     family: str = typer.Option("classic", "--family", help="Panel family: classic or realistic."),
     seeds: str = typer.Option("0-11", "--seeds", help="Panel seeds: a range 0-11, a list 3,5,8, or both."),
     columns: int = typer.Option(4, "--columns", help="Panels per row (1-8)."),

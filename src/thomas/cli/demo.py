@@ -17,7 +17,7 @@ DEFAULT_DURATION_S = 60.0
 @app.command("demo")
 @reports_input_errors
 def demo(
-    out: str = typer.Option("runs/demo", "--out", help="Output folder for the report and runs."),
+    out: str = typer.Option("runs/demo", "--out", "-o", help="Output folder for the report and runs."),
     duration: float = typer.Option(DEFAULT_DURATION_S, "--duration",
                                    help="Seconds of motor babbling (the self-detection stage), as in "
                                    "`thomas babble`."),

@@ -251,7 +251,7 @@ def _warn_on_time_unit(frame_times_s, binning, *, path) -> None:
 def babble(
     duration: float = typer.Option(60.0, "--duration", help="Seconds of motor babbling."),
     seed: int = typer.Option(0, "--seed", help="Seeds the world's babbling schedules and tracking."),
-    out: str = typer.Option(..., "--out", help="Output folder (commands.csv, tracks.csv, babbling.mcap)."),
+    out: str = typer.Option(..., "--out", "-o", help="Output folder (commands.csv, tracks.csv, babbling.mcap)."),
     fps: float = typer.Option(30.0, "--fps", help="Camera frame rate."),
     tracking: str = typer.Option("image", "--tracking", help="image (render + segment) | projected (fast)."),
     babbling: str = typer.Option("all", "--babbling", help="Which joints each command sets: all | subset "
