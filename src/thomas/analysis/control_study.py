@@ -46,13 +46,8 @@ import numpy as np
 import pandas as pd
 from scipy.stats import chi2, kruskal, spearmanr, wilcoxon
 
-from thomas.analysis.control_response import (
-    fall_time,
-    half_recovery_time,
-    loop_area,
-    settle_time,
-    switch_index,
-)
+from thomas.analysis.control_response import (fall_time, half_recovery_time, loop_area,
+                                               settle_time, switch_index)
 from thomas.io.atomic import save_figure, write_csv_atomic, write_text_atomic
 from thomas.io.markdown import markdown_table
 

@@ -93,8 +93,8 @@ def plot_phase_runs(
 
 
 def plot_control_study(study) -> dict:
-    """A :class:`~thomas.analysis.control_study.ControlStudy`'s figures: ``hysteresis``, ``move`` and (when a switch threshold is known)
-    ``recovery``.
+    """A :class:`~thomas.analysis.control_study.ControlStudy`'s figures: ``hysteresis``, ``move``
+    and (when a switch threshold is known) ``recovery``.
 
     Returns
     -------
@@ -103,12 +103,34 @@ def plot_control_study(study) -> dict:
     import matplotlib
 
     matplotlib.use("Agg")
+    figures = {"hysteresis": _hysteresis_figure(study.curves["sweep"]),
+               "move": _move_figure(study.curves["move"], study.protocol)}
+    recovery = _recovery_figure(study)
+    if recovery is not None:
+        figures["recovery"] = recovery
+    return figures
+
+
+def _memory_grid(memories, column_width_in: float):
+    """Two rows (evidence, decision) by one column per memory."""
     import matplotlib.pyplot as plt
 
-    figures = {}
-    sweep = study.curves["sweep"]
+    return plt.subplots(2, len(memories), figsize=(column_width_in * len(memories), 5.6),
+                        squeeze=False)
+
+
+def _finish_grid(fig, axes, evidence_label: str, decision_label: str):
+    axes[0, 0].set_ylabel(evidence_label)
+    axes[1, 0].set_ylabel(decision_label)
+    axes[0, 0].legend(fontsize=6)
+    fig.tight_layout()
+    return fig
+
+
+def _hysteresis_figure(sweep: pd.DataFrame):
+    """The median response and decision of the coupling sweep, up and down, per memory."""
     memories = list(dict.fromkeys(sweep["memory"]))
-    fig, axes = plt.subplots(2, len(memories), figsize=(3.2 * len(memories), 5.6), squeeze=False)
+    fig, axes = _memory_grid(memories, 3.2)
     for k, memory in enumerate(memories):
         part = sweep[sweep["memory"] == memory]
         for branch, style in (("up", "-"), ("down", "--")):
@@ -119,16 +141,13 @@ def plot_control_study(study) -> dict:
             axes[1, k].plot(b["q"], b["decision"], style, label=branch)
         axes[0, k].set_title(memory)
         axes[1, k].set_xlabel("coupling q")
-    axes[0, 0].set_ylabel("median I(M;D), bits")
-    axes[1, 0].set_ylabel("median decision (1 = self)")
-    axes[0, 0].legend(fontsize=6)
-    fig.tight_layout()
-    figures["hysteresis"] = fig
+    return _finish_grid(fig, axes, "median I(M;D), bits", "median decision (1 = self)")
 
-    protocol = study.protocol
-    move = study.curves["move"]
+
+def _move_figure(move: pd.DataFrame, protocol):
+    """The mean response and decision of the move runs over time, per memory and q0."""
     memories = list(dict.fromkeys(move["memory"]))
-    fig, axes = plt.subplots(2, len(memories), figsize=(4.5 * len(memories), 5.6), squeeze=False)
+    fig, axes = _memory_grid(memories, 4.5)
     for k, memory in enumerate(memories):
         part = move[move["memory"] == memory]
         for coupling, chunk in part.groupby("config.coupling"):
@@ -139,33 +158,35 @@ def plot_control_study(study) -> dict:
         axes[0, k].set_title(f"{memory}: moved to the other arm in "
                              f"[{protocol.t0_s:g}, {protocol.t1_s:g}) s")
         axes[1, k].set_xlabel("t (s)")
-    axes[0, 0].set_ylabel("mean I(M;D), bits")
-    axes[1, 0].set_ylabel("fraction of runs 'self'")
-    axes[0, 0].legend(fontsize=6)
-    fig.tight_layout()
-    figures["move"] = fig
+    return _finish_grid(fig, axes, "mean I(M;D), bits", "fraction of runs 'self'")
 
-    window = protocol.window_s
+
+def _recovery_figure(study):
+    """Median times after the move against q0, with the window's predictions; None without a
+    switch threshold."""
+    import matplotlib.pyplot as plt
+
+    window = study.protocol.window_s
     label = study.window_label
     recovery = study.recovery
     recovery = recovery[(recovery["memory"] == label) & (recovery["coupling"] > 0)]
     q_star = float(np.nanmedian(study.switches[study.switches["memory"] == label]["q_up"]))
-    if len(recovery) and np.isfinite(q_star):
-        fig, ax = plt.subplots(figsize=(5.5, 4))
-        levels = np.array(sorted(recovery["coupling"].unique()))
-        for column, marker, text in (("tau_off_s", "v", "to 'not self' after the move"),
-                                     ("tau_on_s", "^", "back to 'self' after the return"),
-                                     ("half_recovery_s", "o", "MI half recovered")):
-            medians = recovery.groupby("coupling")[column].median().reindex(levels)
-            ax.plot(levels, medians, marker, label=text)
-        q = np.linspace(q_star, 1.0, 100)
-        ax.plot(q, window * (1 - q_star / q), ":", color="C0", label="W (1 - q*/q0)")
-        ax.plot(q, window * q_star / q, ":", color="C1", label="W q*/q0")
-        ax.axvline(q_star, color="0.6", lw=0.8)
-        ax.set_xlabel("coupling q0")
-        ax.set_ylabel("median time (s)")
-        ax.set_title(f"{label}: recovery after the move (q* = {q_star:.2f})")
-        ax.legend(fontsize=7)
-        fig.tight_layout()
-        figures["recovery"] = fig
-    return figures
+    if not (len(recovery) and np.isfinite(q_star)):
+        return None
+    fig, ax = plt.subplots(figsize=(5.5, 4))
+    levels = np.array(sorted(recovery["coupling"].unique()))
+    for column, marker, text in (("tau_off_s", "v", "to 'not self' after the move"),
+                                 ("tau_on_s", "^", "back to 'self' after the return"),
+                                 ("half_recovery_s", "o", "MI half recovered")):
+        medians = recovery.groupby("coupling")[column].median().reindex(levels)
+        ax.plot(levels, medians, marker, label=text)
+    q = np.linspace(q_star, 1.0, 100)
+    ax.plot(q, window * (1 - q_star / q), ":", color="C0", label="W (1 - q*/q0)")
+    ax.plot(q, window * q_star / q, ":", color="C1", label="W q*/q0")
+    ax.axvline(q_star, color="0.6", lw=0.8)
+    ax.set_xlabel("coupling q0")
+    ax.set_ylabel("median time (s)")
+    ax.set_title(f"{label}: recovery after the move (q* = {q_star:.2f})")
+    ax.legend(fontsize=7)
+    fig.tight_layout()
+    return fig

@@ -10,15 +10,9 @@ from __future__ import annotations
 
 import pandas as pd
 
-from thomas.analysis.control_response import (
-    DEFAULT_LOOP_GRID,
-    SWITCH_PERSISTENCE,
-    fall_time,
-    half_recovery_time,
-    loop_area,
-    settle_time,
-    switch_index,
-)
+from thomas.analysis.control_response import (DEFAULT_LOOP_GRID, SWITCH_PERSISTENCE, fall_time,
+                                               half_recovery_time, loop_area, settle_time,
+                                               switch_index)
 from thomas.analysis.control_study import ControlStudy, MoveProtocol, analyse_control_study
 from thomas.experiments.perturbation import MOVE_DEFAULTS
 
@@ -40,14 +34,6 @@ MOVE_PROTOCOL = MoveProtocol.from_config(MOVE_DEFAULTS)
 
 def analyse_selfdetect_control_study(sweep: pd.DataFrame, move: pd.DataFrame, delay: pd.DataFrame,
                                      *, seed: int = 0) -> ControlStudy:
-    """:func:`thomas.analysis.control_study.analyse_control_study` with :data:`MOVE_PROTOCOL`.
-
-    Parameters
-    ----------
-    sweep, move, delay : DataFrame
-        :func:`thomas.experiments.sweep.collect_results` of the ``selfdetect_coupling_sweep``
-        sweep and of the two ``selfdetect_move`` sweeps (move, delay change).
-    seed : int
-        Seeds the dip-test jitter, surrogates and bootstrap.
-    """
+    """:func:`thomas.analysis.control_study.analyse_control_study` of the three collected sweeps
+    (coupling sweep, move, delay change) with :data:`MOVE_PROTOCOL`, seeded by ``seed``."""
     return analyse_control_study(sweep, move, delay, protocol=MOVE_PROTOCOL, seed=seed)

@@ -61,15 +61,8 @@ from thomas.experiments.sweep.runner import (
     make_engine,
     run_sweep,
 )
-from thomas.experiments.sweep.spec import (
-    MAX_RUNS,
-    RESULTS_FILE,
-    RUNS_FOLDER,
-    SPEC_FILE,
-    SUMMARY_FILE,
-    RunTask,
-    SweepSpec,
-)
+from thomas.experiments.sweep.spec import (MAX_RUNS, RESULTS_FILE, RUNS_FOLDER, SPEC_FILE,
+                                            SUMMARY_FILE, RunTask, SweepSpec)
 from thomas.experiments.sweep.synthetic import MAX_DELAY_S, SYNTHETIC_DEFAULTS, synthetic_curve
 
 __all__ = [

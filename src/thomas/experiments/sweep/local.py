@@ -10,14 +10,8 @@ from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
 from concurrent.futures.process import BrokenProcessPool
 from multiprocessing import get_context
 
-from thomas.experiments.sweep.engine import (
-    DEFAULT_MAX_ATTEMPTS,
-    PARENT_POLL_S,
-    Outcome,
-    SweepEngine,
-    _execute,
-    _format_error,
-)
+from thomas.experiments.sweep.engine import (DEFAULT_MAX_ATTEMPTS, PARENT_POLL_S, Outcome,
+                                              SweepEngine, _execute, _format_error)
 
 
 def _die_with_parent(parent_pid: int) -> None:

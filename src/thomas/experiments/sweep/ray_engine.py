@@ -11,14 +11,8 @@ from os import PathLike
 from pathlib import Path
 
 from thomas.experiments.sweep import reaper
-from thomas.experiments.sweep.engine import (
-    DEFAULT_MAX_ATTEMPTS,
-    PARENT_POLL_S,
-    Outcome,
-    SweepEngine,
-    _execute,
-    _format_error,
-)
+from thomas.experiments.sweep.engine import (DEFAULT_MAX_ATTEMPTS, PARENT_POLL_S, Outcome,
+                                              SweepEngine, _execute, _format_error)
 
 RAY_FOLDER = ".ray"
 RAY_OBJECT_STORE_BYTES = 100 * 2**20

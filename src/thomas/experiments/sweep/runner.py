@@ -25,14 +25,8 @@ from thomas.experiments.sweep.engine import DEFAULT_MAX_ATTEMPTS, Outcome, Sweep
 from thomas.experiments.sweep.local import LocalEngine
 from thomas.experiments.sweep.ray_engine import RayEngine
 from thomas.experiments.sweep.registry import check_configs, get_experiment
-from thomas.experiments.sweep.spec import (
-    RESULTS_FILE,
-    RUNS_FOLDER,
-    SPEC_FILE,
-    SUMMARY_FILE,
-    RunTask,
-    SweepSpec,
-)
+from thomas.experiments.sweep.spec import (RESULTS_FILE, RUNS_FOLDER, SPEC_FILE, SUMMARY_FILE,
+                                            RunTask, SweepSpec)
 from thomas.io.atomic import write_json_atomic, write_parquet_atomic
 from thomas.io.lock import FolderLock
 from thomas.params import Integer, check
