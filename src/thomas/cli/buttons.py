@@ -67,7 +67,7 @@ def buttons(
     as_json: bool = typer.Option(False, "--json", help="Print the evaluation and summary as JSON "
                                  "instead of a table."),
 ) -> None:
-    """Learn to detect and press doorbell buttons (seed Figs. 5-8); writes Parquet + figures."""
+    """Learn to detect and press doorbell buttons (the proposal's Figs. 5-8); writes Parquet + figures."""
     from pathlib import Path
 
     from rich.progress import BarColumn, MofNCompleteColumn, Progress, TimeRemainingColumn
