@@ -345,7 +345,7 @@ class RegionSelfDetector:
         cells are distinct (distinct regions x distinct tables), so ``+= 1`` counts each once.
         """
         t, k, n_bins = self._frame, self.shifts_frames_.size, self.binning.n_bins
-        cells, parts = [], []
+        cells = []
         if offsets is not None:
             earlier = t - self.shifts_frames_
             codes = np.concatenate([[code], np.where(earlier >= 0, self._delay_ring[earlier % self._history], -1)])
