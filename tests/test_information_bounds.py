@@ -259,7 +259,7 @@ def test_p_star_detects_a_dependent_pair_at_the_predicted_sample_size():
 
 
 def test_bound_arguments_are_checked():
-    with pytest.raises(ValueError, match="a must be a positive"):
+    with pytest.raises(ValueError, match="a: must be a finite number > 0, got 0.0"):
         n_for_p_star(0.0, 0.05)
     with pytest.raises(ValueError, match="alpha"):
         min_certifiable_mi(100, 1.5)

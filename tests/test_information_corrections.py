@@ -82,7 +82,7 @@ def test_registry_and_bad_input():
         assert correct([], name)[0].shape == (0,)
         with pytest.raises(InputError, match=r"p_values\[1\] = 1.5 is not a probability"):
             correct([0.1, 1.5], name)
-        with pytest.raises(InputError, match="alpha must be in"):
+        with pytest.raises(InputError, match=r"alpha: must be a finite number in \(0, 1\), got 1.0"):
             correct([0.1], name, alpha=1.0)
 
 

@@ -35,6 +35,7 @@ __all__ = [
     "Constraint",
     "Flag",
     "Integer",
+    "LEVEL",
     "ListOf",
     "MAX_SEED",
     "Optional",
@@ -272,6 +273,9 @@ class Optional(Constraint):
 
 CONSTRAINTS = {cls.__name__: cls for cls in (Integer, Real, Choice, Seed, Flag, ListOf, Optional)}
 """The constraint types by name."""
+
+LEVEL = Real(0.0, 1.0, closed="neither")
+"""An error level (``alpha``): a number strictly between 0 and 1."""
 
 
 def refuse(name: str, wanted: str, value) -> InputError:

@@ -46,7 +46,7 @@ from scipy.special import rel_entr
 
 from thomas.errors import InputError
 from thomas.information.entropy import _check_base, validate_counts
-from thomas.params import Integer, check
+from thomas.params import LEVEL, Integer, Real, check
 
 __all__ = [
     "plugin_error_decomposition",
@@ -469,10 +469,8 @@ def n_for_p_star(a, alpha, n_x: int = 2, n_y: int = 2, base: float = 2.0) -> int
     int
         The sample size.
     """
-    if not (math.isfinite(a) and a > 0):
-        raise InputError(f"a must be a positive MI, got {a!r}")
-    if not 0.0 < alpha < 1.0:
-        raise InputError(f"alpha must be in (0, 1), got {alpha!r}")
+    a = check("a", a, Real(0.0, None, closed="neither"))
+    alpha = check("alpha", alpha, LEVEL)
     n_x = check("n_x", n_x, Integer(1))
     n_y = check("n_y", n_y, Integer(1))
     a_nats = float(a) * math.log(_check_base(base))
@@ -510,8 +508,7 @@ def min_certifiable_mi(n, alpha, n_x: int = 2, n_y: int = 2, base: float = 2.0) 
         The threshold in units of ``base``.
     """
     n = check("n", n, Integer(1))
-    if not 0.0 < alpha < 1.0:
-        raise InputError(f"alpha must be in (0, 1), got {alpha!r}")
+    alpha = check("alpha", alpha, LEVEL)
     n_x = check("n_x", n_x, Integer(1))
     n_y = check("n_y", n_y, Integer(1))
     bias = math.log1p((n_x * n_y - 1) / n)

@@ -22,6 +22,7 @@ import numpy as np
 from scipy.stats import false_discovery_control
 
 from thomas.errors import InputError
+from thomas.params import LEVEL, check
 from thomas.registry import Registry
 
 
@@ -29,8 +30,7 @@ def _check_p_values(p_values, alpha: float) -> np.ndarray:
     p = np.asarray(p_values, dtype=float)
     if p.ndim != 1:
         raise InputError(f"p_values must be 1-D, got shape {p.shape}")
-    if not (isinstance(alpha, (int, float, np.floating)) and 0.0 < alpha < 1.0):
-        raise InputError(f"alpha must be in (0, 1), got {alpha}")
+    check("alpha", alpha, LEVEL)
     bad = ~np.isfinite(p) | (p < 0.0) | (p > 1.0)
     if bad.any():
         index = int(np.flatnonzero(bad)[0])
