@@ -9,8 +9,9 @@ one line on stderr with exit code 2, and a missing optional extra exits with cod
 This module holds the app and the error contract; the commands live in one module per area:
 :mod:`thomas.cli.selfdetect` (``selfdetect``, ``babble``), :mod:`thomas.cli.buttons`
 (``buttons``, ``buttons-figures``, ``panels``), :mod:`thomas.cli.phase` (``phase detect``,
-``phase study``), :mod:`thomas.cli.sweep` (``sweep run``, ``sweep collect``, ``sweep list``) and
-:mod:`thomas.cli.demo` (``demo``); the option checks they share are in :mod:`thomas.cli.options`.
+``phase study``, ``phase control-study``), :mod:`thomas.cli.sweep` (``sweep run``, ``sweep collect``, ``sweep list``) and
+:mod:`thomas.cli.demo` (``demo``); the option checks they share are in :mod:`thomas.cli.options`,
+and :func:`thomas.cli.tables.print_table` prints their tables whole, in a terminal or a pipe.
 """
 
 from __future__ import annotations
