@@ -4,6 +4,7 @@ import numpy as np
 import pandas as pd
 
 from thomas.buttons.figures import FIGURE_FILES, plot_audio_density, plot_contacts
+from thomas.buttons.labels import AudioDensityLabels
 
 IMAGE = np.full((120, 160, 3), 90, np.uint8)
 
@@ -38,7 +39,7 @@ def test_fig8a_thresholds_the_density_of_the_event_cloud():
     # ten points at the centre of patch (4, 7): D = 10 / 30 s x 100 / (2 pi 100) = 0.053 s there, and
     # D >= 0.02 s where exp(-d^2 / 200) >= 0.377, d <= 13.96 px: the patch and its four neighbours
     points = np.tile([[75.0, 45.0]], (10, 1))
-    figure = plot_audio_density(IMAGE, points)
+    figure = plot_audio_density(IMAGE, points, AudioDensityLabels(12, 16, bandwidth_px=10.0, threshold_s=0.02))
     title = figure.axes[1].get_title()
     assert "(5 patches labelled buzzer)" in title
     assert "10 points" in figure.axes[0].get_legend().get_texts()[0].get_text()

@@ -45,9 +45,11 @@ __all__ = ["LabelSource", "PressLabels", "AudioDensityLabels", "EventCloud", "ma
 
 DEFAULT_LABELS = "press"
 """The default label source (the seed's)."""
-DEFAULT_BANDWIDTH_PX = 10.0
-"""Std (pixels) of the audio-density kernel: one patch (docs/buttons.md, development seeds)."""
-DEFAULT_THRESHOLD_S = 0.02
+DEFAULT_BANDWIDTH_PX = 3.0
+"""Std (pixels) of the audio-density kernel. With :data:`DEFAULT_THRESHOLD_S`, the pair of
+{3, 5, 10, 20} px x {0.005, ..., 0.16} s with the best F1 of the buzzer labels against the physics
+truth on the development runs (docs/buttons.md): the prior work's labels at their best."""
+DEFAULT_THRESHOLD_S = 0.04
 """Buzzing per patch (s) at and above which the audio density labels a patch buzzer."""
 TRACK_PERIOD_S = FRAME_PERIOD_S
 """Time between the fingertip track's points during an event (s): a frame of the eye camera
