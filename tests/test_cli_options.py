@@ -187,3 +187,16 @@ def test_every_out_option_has_the_short_name():
     outs = [p for c in commands for p in c.params if "--out" in p.opts]
     assert len(outs) >= 8
     assert all("-o" in p.opts for p in outs), [p.opts for p in outs]
+
+
+@pytest.mark.slow
+def test_demo_json_lists_what_it_wrote(tmp_path):
+    pytest.importorskip("mujoco")
+    pytest.importorskip("mcap")
+    out = tmp_path / "demo"
+    result = runner.invoke(app, ["demo", "--duration", "5", "--pushes", "3", "--json", "--out", str(out)])
+    assert result.exit_code == 0, result.output
+    payload = json.loads(result.stdout)  # nothing but the JSON on stdout: no progress bars
+    assert payload["report"] == str(out / "report.md") and (out / "report.md").is_file()
+    assert "report.md" in payload["files"]
+    assert all((out / name).is_file() for name in payload["files"])
