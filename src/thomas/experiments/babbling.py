@@ -36,12 +36,14 @@ from thomas.sim.babbling import (
     Babbler,
 )
 from thomas.selfdetect.recording import Recording
-from thomas.selfdetect.schedule import UniformGaps
+from thomas.selfdetect.schedule import RenewalLaw, UniformGaps
 from thomas.sim.world import JOINTS
 
 #: Tracking modes of :func:`record_babbling` and the env observation each one steps with.
 TRACKING_OBS_TYPES = {"image": "rgb", "projected": "markers"}
 TRACKING_MODES = tuple(TRACKING_OBS_TYPES)
+#: The world's babbling law: command gaps uniform on [MIN_GAP_S, MAX_GAP_S] seconds.
+WORLD_LAW = UniformGaps(MIN_GAP_S, MAX_GAP_S)
 #: In MCAP recordings, store every n-th camera frame (JPEG).
 MCAP_IMAGE_EVERY = 3
 
@@ -56,8 +58,8 @@ class BabblingRun(Recording):
         ``t`` (s), ``joint`` (name), ``target`` (rad): one row per motor command of the robot.
     tracks : DataFrame
         ``t`` (s), ``feature`` (marker name), ``x``, ``y`` (pixels): one row per detection.
-    law : UniformGaps
-        The law the robot babbled by (gaps uniform on ``[min_gap_s, max_gap_s]``).
+    law : RenewalLaw
+        The law the robot babbled by (:data:`WORLD_LAW` unless ``record_babbling(law=...)``).
     truth : dict of str to str
         Feature -> ``"self"``, ``"other"`` or ``"static"``.
     fps : float
@@ -90,7 +92,7 @@ def redraw_command_times(duration_s: float, rng: np.random.Generator | int, *, m
 
 def record_babbling(duration_s: float = 60.0, fps: float = 30.0, seed: int = 0, *, tracking: str = "image",
                     mcap_path: str | os.PathLike | None = None, progress: bool = False,
-                    min_gap_s: float = MIN_GAP_S, max_gap_s: float = MAX_GAP_S,
+                    law: RenewalLaw | None = None,
                     babbling: str = "all", frame_hook=None, robot=None) -> BabblingRun:
     """Record ``duration_s`` seconds of motor babbling by stepping ``thomas/MotorBabbling-v0``.
 
@@ -117,9 +119,10 @@ def record_babbling(duration_s: float = 60.0, fps: float = 30.0, seed: int = 0, 
         tracking, every :data:`MCAP_IMAGE_EVERY`-th camera frame).
     progress : bool
         Show a rich progress bar.
-    min_gap_s, max_gap_s : float
-        The robot's babbling law: gaps uniform on ``[min_gap_s, max_gap_s]`` s (stored with the
-        run as ``law``).
+    law : RenewalLaw, optional
+        The law the robot draws its command times by (stored with the run); default the world's
+        :data:`WORLD_LAW`, gaps uniform on [0.8, 2.5] s (a commanded move lasts
+        :data:`~thomas.sim.babbling.MOVE_DURATION_S`: with shorter gaps a move is cut short).
     babbling : {"all", "subset", "single", "active"}
         Which joints a command sets (:data:`thomas.sim.babbling.BABBLING_DESIGNS`): all five
         (default, the recordings of earlier versions), each with probability
@@ -160,7 +163,9 @@ def record_babbling(duration_s: float = 60.0, fps: float = 30.0, seed: int = 0, 
     tracker = ColourMarkerTracker([(m.name, m.rgb) for m in markers]) if tracking == "image" else None
     schedule_seq, target_seq, env_seq = np.random.SeedSequence(seed).spawn(3)
     robot_start = 0.5 * (low + high)
-    law = UniformGaps(min_gap_s, max_gap_s)
+    law = WORLD_LAW if law is None else law
+    if not isinstance(law, RenewalLaw):
+        raise ValueError(f"law must be a RenewalLaw (thomas.selfdetect.schedule), got {law!r}")
     command_times = law.draw(duration_s, np.random.default_rng(schedule_seq))
     if babbling == "active":  # the robot picks each joint from its own evidence (thomas.sim.active_babbling)
         from thomas.sim.active_babbling import ActiveBabbler
