@@ -69,13 +69,17 @@ def public_estimators() -> list[type]:
 
 
 def _same(a: Any, b: Any) -> bool:
-    if isinstance(a, pd.DataFrame):
-        pd.testing.assert_frame_equal(a, b)
-        return True
-    if isinstance(a, np.ndarray):
-        np.testing.assert_array_equal(a, b)
-        return True
-    return a == b
+    """Equal values (frames and arrays exactly, NaN equal to NaN); ``False`` otherwise."""
+    try:
+        if isinstance(a, pd.DataFrame):
+            pd.testing.assert_frame_equal(a, b)
+            return True
+        if isinstance(a, np.ndarray):
+            np.testing.assert_array_equal(a, b)
+            return True
+    except AssertionError:
+        return False
+    return bool(a == b)
 
 
 def _pickled(value: Any) -> Any:
@@ -277,10 +281,9 @@ def _run(procedure, grid, variables, times_s):
     return procedure.decide(variables), procedure.evidence(variables, times_s)
 
 
-def _same_decision(a, b) -> bool:
+def _check_same_decision(a, b, what: str) -> None:
     for field in ("mi_bits", "p_value", "q_value", "is_self", "testable"):
-        np.testing.assert_array_equal(getattr(a, field), getattr(b, field), err_msg=field)
-    return True
+        np.testing.assert_array_equal(getattr(a, field), getattr(b, field), err_msg=f"{what}: {field}")
 
 
 def check_self_test(test, recording, n_times: int = 6) -> None:
@@ -303,10 +306,10 @@ def check_self_test(test, recording, n_times: int = 6) -> None:
     assert list(evidence.columns) == ["t_s", "feature", "mi_bits", "p_value"]
     assert len(evidence), "no evidence on a recording long enough to decide"
     # a second procedure from the same recipe is fresh (nothing shared with the first) and agrees
-    assert _same_decision(decision, _run(other, grid, variables, times_s)[0]), "a second start disagrees"
+    _check_same_decision(decision, _run(other, grid, variables, times_s)[0], "a second start disagrees")
     # a pickled procedure that ran gives the same decision and evidence
     restored = _pickled(first)
-    assert _same_decision(decision, restored.decide(variables))
+    _check_same_decision(decision, restored.decide(variables), "decision after pickling")
     pd.testing.assert_frame_equal(evidence, restored.evidence(variables, times_s), obj="evidence after pickling")
     # a pickled recipe runs to the same evidence
     again = _run(_pickled(test).start(setup), grid, variables, times_s)[1]

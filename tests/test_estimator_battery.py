@@ -10,6 +10,8 @@ purpose, once per check, to show that the check can fail.
 
 from __future__ import annotations
 
+import inspect
+
 import numpy as np
 import pytest
 from sklearn.base import is_classifier, is_regressor
@@ -28,10 +30,19 @@ from estimator_checks import (
     check_strategy_pickle,
     public_estimators,
 )
-from thomas.exploration import STRATEGIES, make_strategy
-from thomas.information.entropy import ESTIMATORS
-from thomas.information.significance import CORRECTIONS
-from thomas.selfdetect import TESTS, make_test, synthetic_recording
+from thomas.exploration import (
+    STRATEGIES,
+    EpsilonGreedy,
+    LearningProgress,
+    RandomChoice,
+    UncertaintySampling,
+    make_strategy,
+)
+from thomas.information.entropy import ESTIMATORS, PluginEstimator
+from thomas.information.significance import CORRECTIONS, bonferroni
+from thomas.learning import LWPR
+from thomas.selfdetect import TESTS, CircularShiftTest, GapPermutationTest, make_test, synthetic_recording
+from thomas.selfdetect.tests import BettingProcedure
 
 ESTIMATORS_FOUND = public_estimators()
 PREDICTORS = [cls for cls in ESTIMATORS_FOUND if is_classifier(cls()) or is_regressor(cls())]
@@ -169,3 +180,223 @@ def test_the_oracle_of_plugin_entropy_is_scipy():
     counts = count_rows()
     np.testing.assert_allclose(entropy(counts, "plugin", base=2.0), scipy_entropy(counts, base=2, axis=1),
                                rtol=1e-12, atol=1e-12)
+
+
+# ------------------------------------------------------------------------ every check can fail
+
+_tags = iter(range(1, 10**6))
+
+
+class _Busy(LWPR):
+    """Sets an attribute in ``__init__`` that is not a parameter."""
+
+    def __init__(self, **params):
+        super().__init__(**params)
+        self.n_seen = 0
+
+    __init__.__signature__ = inspect.signature(LWPR.__init__)
+
+
+class _Selfless(LWPR):
+    """``fit`` does not return self."""
+
+    def fit(self, X, y):
+        super().fit(X, y)
+
+
+class _Meddling(LWPR):
+    """``fit`` replaces a parameter."""
+
+    def fit(self, X, y):
+        self.random_state = np.random.RandomState(0)
+        return super().fit(X, y)
+
+
+class _Drifting(LWPR):
+    """Each fit shifts the predictions a little more: not idempotent."""
+
+    def fit(self, X, y):
+        self._fits = getattr(self, "_fits", 0) + 1
+        return super().fit(X, y)
+
+    def predict(self, X, return_confidence=False):
+        return super().predict(X) + self._fits
+
+
+class _Tagged(LWPR):
+    """Its predictions depend on a hidden per-instance tag: a fitted clone disagrees."""
+
+    def __new__(cls, *args, **params):
+        estimator = super().__new__(cls)
+        estimator._tag = next(_tags)
+        return estimator
+
+    def predict(self, X, return_confidence=False):
+        return super().predict(X) + self._tag
+
+
+class _Unpicklable(LWPR):
+    """Keeps a lambda once fitted."""
+
+    def fit(self, X, y):
+        self._callback = lambda: None
+        return super().fit(X, y)
+
+
+@pytest.mark.parametrize("cls, message", [
+    (_Busy, r"\['n_seen'\] beyond its parameters"), (_Selfless, "does not return self"), (_Meddling, "fit changed parameter"),
+    (_Drifting, "fitting twice"), (_Tagged, "fitted clone disagrees"), (_Unpicklable, "does not pickle"),
+], ids=lambda value: value.__name__ if isinstance(value, type) else None)
+def test_the_estimator_checks_catch_broken_estimators(cls, message):
+    X, y = make_regression(n_samples=60, n_features=1, noise=0.1, random_state=0)
+    check_estimator_protocol(LWPR(random_state=0), fit_args=(X, y), fitted=lambda e: e.predict(X))  # the real one
+    with pytest.raises(AssertionError, match=message):
+        check_estimator_protocol(cls(random_state=0), fit_args=(X, y), fitted=lambda e: e.predict(X))
+
+
+class _Renamed(EpsilonGreedy):
+    """Takes ``greed`` but does not store it."""
+
+    def __init__(self, *, greed: float = 0.9, criterion: str = "ring"):
+        super().__init__(epsilon=1.0 - greed, criterion=criterion)
+
+
+class _GlobalRandom(RandomChoice):
+    """Draws from a generator of its own, not the run's."""
+
+    def choose(self, candidates, rng, landing=None):
+        return int(np.random.default_rng().integers(len(candidates))), float("nan")
+
+
+class _Tilted(UncertaintySampling):
+    """Its preference for the last candidates is set after construction, not in it."""
+
+    tilt = 0.0
+
+    def scores(self, candidates):
+        return super().scores(candidates) + self.tilt * np.arange(len(candidates))
+
+
+class _Amnesiac(LearningProgress):
+    """Forgets its error history when pickled."""
+
+    def __getstate__(self):
+        state = dict(self.__dict__)
+        state["errors_"] = LearningProgress(window=self.window).errors_
+        return state
+
+
+def test_the_strategy_checks_catch_broken_strategies(monkeypatch):
+    monkeypatch.setitem(STRATEGIES, "misnamed", RandomChoice)
+    with pytest.raises(AssertionError, match="calls itself 'random'"):
+        check_strategy_by_name("misnamed")
+    with pytest.raises(AssertionError, match=r"does not store \['greed'\]"):
+        check_strategy_params(_Renamed())
+    with pytest.raises(AssertionError, match="same seed and state"):
+        check_strategy_determinism(_GlobalRandom)
+    tilted = _Tilted()
+    tilted.tilt = 5.0
+    with pytest.raises(AssertionError, match="a clone made other decisions"):
+        check_strategy_clone(tilted)
+    with pytest.raises(AssertionError, match="pickled strategy continued"):
+        check_strategy_pickle(_Amnesiac(epsilon=0.0))
+    check_strategy_pickle(LearningProgress(epsilon=0.0))  # the real one remembers
+
+
+class _SharedStart(CircularShiftTest):
+    """Hands out one procedure, whoever asks."""
+
+    def start(self, setup):
+        if not hasattr(self, "_procedure"):
+            self._procedure = super().start(setup)
+        return self._procedure
+
+
+class _UnseededTest(GapPermutationTest):
+    """Permutes with a seed of its own choosing."""
+
+    def monitor(self, setup):
+        seed = int(np.random.default_rng().integers(2**31))
+        return GapPermutationTest(n_permutations=self.n_permutations, seed=seed).monitor(setup)
+
+
+class _ForgetfulProcedure(BettingProcedure):
+    def __setstate__(self, state):
+        self.__dict__.update(state)
+        self.monitor.history = []
+
+
+class _ForgetfulTest(GapPermutationTest):
+    """Its procedure loses the wealth history when pickled."""
+
+    def start(self, setup):
+        procedure = super().start(setup)
+        return _ForgetfulProcedure(procedure.monitor, procedure.setup)
+
+
+@pytest.mark.parametrize("test, message", [
+    (_SharedStart(), "the same procedure twice"), (_UnseededTest(), "second start disagrees"),
+    (_ForgetfulTest(), "evidence after pickling"),
+], ids=lambda value: type(value).__name__ if not isinstance(value, str) else None)
+def test_the_self_test_checks_catch_broken_tests(test, message, recording):
+    with pytest.raises(AssertionError, match=message):
+        check_self_test(test, recording)
+
+
+class _Counting(PluginEstimator):
+    def nats(self, counts):
+        self._calls = getattr(self, "_calls", 0) + 1
+        return super().nats(counts) + 1e-6 * self._calls
+
+
+class _Lopsided(PluginEstimator):
+    def nats(self, counts):
+        return super().nats(counts) + 0.01 * counts[:, 0] / counts.sum(axis=1)
+
+
+class _Pooled(PluginEstimator):
+    def nats(self, counts):
+        return super().nats(counts) + 1e-3 * len(counts)
+
+
+class _NoPickle(PluginEstimator):
+    def __reduce__(self):
+        raise TypeError("cannot pickle")
+
+
+@pytest.mark.parametrize("name, estimator, message", [
+    ("miller_madow", PluginEstimator(), "calls itself 'plugin'"), ("plugin", _Counting(), "not deterministic"),
+    ("plugin", _Lopsided(), "order of the bins"), ("plugin", _Pooled(), "rows interact"),
+    ("plugin", _NoPickle(), "does not pickle"),
+], ids=lambda value: type(value).__name__ if not isinstance(value, str) else None)
+def test_the_entropy_checks_catch_broken_estimators(name, estimator, message):
+    with pytest.raises(AssertionError, match=message):
+        check_entropy_estimator(name, estimator)
+
+
+def _unsorted_holm(p, alpha):
+    """Holm's adjustment left in sorted order."""
+    adjusted = np.maximum.accumulate(np.minimum(1.0, np.sort(p) * (p.size - np.arange(p.size))))
+    return adjusted <= alpha, adjusted
+
+
+def _strict(p, alpha):
+    """Rejects at half the level it reports."""
+    reject, adjusted = bonferroni(p, alpha)
+    return adjusted <= alpha / 2, adjusted
+
+
+def _raw(p, alpha):
+    """No step-up: BH's ``m p / rank`` without the running minimum."""
+    rank = np.argsort(np.argsort(p, kind="stable"), kind="stable") + 1
+    adjusted = np.minimum(1.0, p * p.size / rank)
+    return adjusted <= alpha, adjusted
+
+
+@pytest.mark.parametrize("name, correction, message", [
+    ("bh", bonferroni, "bh != oracle"), ("holm", _unsorted_holm, "holm: "), ("bonferroni", _strict, "reject !="),
+    ("new", _raw, "not monotone"),
+], ids=lambda value: getattr(value, "__name__", None) if callable(value) else None)
+def test_the_correction_checks_catch_broken_corrections(name, correction, message):
+    with pytest.raises(AssertionError, match=message):
+        check_correction(name, correction)
