@@ -112,7 +112,8 @@ EFFECT_GRID = 16
 #: responses of a still-standing feature, what the joint test needs to name a joint.
 DECIDED_LOG_RATIO = 9.0
 #: A feature's self-ness is settled once some joint's log-likelihood ratio reaches this: about a
-#: dozen responses, what the gap-permutation test needs to declare a feature self (development seeds).
+#: dozen responses, roughly what the gap-permutation test needed to declare a marker on the
+#: development seeds.
 SELF_LOG_RATIO = 40.0
 #: Share of each choice drawn uniformly over the joints.
 EXPLORATION_SHARE = 0.1
@@ -125,7 +126,7 @@ JITTER_FACTOR = 4.0
 MIN_MOVE_PX = 0.5
 #: Second differences kept per feature for its jitter estimate.
 JITTER_SAMPLES = 900
-#: Jitter assumed until a feature has this many second differences (pixels).
+#: Until a feature has this many second differences its threshold is MIN_MOVE_PX.
 MIN_JITTER_SAMPLES = 20
 #: Floor and ceiling of the base rate q (keeps the log-likelihoods finite).
 RATE_FLOOR = 1e-3
@@ -189,7 +190,8 @@ class ResponseEvidence:
         self._frames: deque[tuple[float, dict[str, tuple[float, float]]]] = deque()
         self._pending: list[tuple[float, int, dict[str, tuple[float, float]]]] = []
         self._last_command_s = -math.inf
-        self._last_two: dict[str, list[tuple[int, np.ndarray]]] = {}
+        self._rows: dict[str, int] = {}
+        self._recent: dict[str, list[tuple[int, np.ndarray]]] = {}
         self._second_differences: dict[str, deque[float]] = {}
         self._n_frames = 0
         self.low = None if low is None else np.asarray(low, float)
@@ -199,7 +201,8 @@ class ResponseEvidence:
 
     # --- input ---------------------------------------------------------------------------------
     def _index(self, name: str) -> int:
-        if name not in self._second_differences:
+        if name not in self._rows:
+            self._rows[name] = len(self.features)
             self.features.append(name)
             self._second_differences[name] = deque(maxlen=JITTER_SAMPLES)
             self.trials = np.vstack([self.trials, np.zeros(self.n_joints)])
@@ -207,7 +210,7 @@ class ResponseEvidence:
             self.rest_trials = np.append(self.rest_trials, 0.0)
             self.rest_moves = np.append(self.rest_moves, 0.0)
             self._bin_seen = np.concatenate([self._bin_seen, np.zeros((1, self.n_joints, TARGET_BINS))])
-        return self.features.index(name)
+        return self._rows[name]
 
     def bins(self, goal: np.ndarray) -> np.ndarray:
         """The sight bin of each joint's goal, shape (n_joints,) int."""
@@ -226,7 +229,7 @@ class ResponseEvidence:
                 self._bin_seen[k, np.arange(self.n_joints), where] += 1.0
         for name, xy in positions.items():
             self._index(name)
-            history = self._last_two.setdefault(name, [])
+            history = self._recent.setdefault(name, [])  # the last three sightings (frame index, position)
             history.append((self._n_frames, np.asarray(xy)))
             del history[:-3]
             if len(history) == 3 and history[0][0] == self._n_frames - 2 and history[1][0] == self._n_frames - 1:
