@@ -73,7 +73,7 @@ def _self_detector_cases(recording):
     for name, cls in TESTS.items():
         law = recording.law if cls.uses_law else None
         yield name, SelfDetector(test=name, alpha=0.1, correction="holm", law=law, estimate_delay=False,
-                                 joints=name == "circular-shift", seed=2), (recording.commands, recording.tracks)
+                                 seed=2), (recording.commands, recording.tracks)
 
 
 def _phase_detector_cases(recording):
@@ -127,8 +127,11 @@ def test_every_public_estimator_has_a_recipe(cls):
 def test_estimator_protocol(cls, recording):
     cases = list(_recipe(cls)(recording))
     assert cases
-    for _, estimator, fit_args in cases:
-        check_estimator_protocol(estimator, fit_args=fit_args, fitted=lambda e: _fitted(e, fit_args))
+    for case, estimator, fit_args in cases:
+        try:
+            check_estimator_protocol(estimator, fit_args=fit_args, fitted=lambda e: _fitted(e, fit_args))
+        except AssertionError as error:
+            raise AssertionError(f"{cls.__name__} ({case}): {error}") from error
 
 
 @parametrize_with_checks([_seeded(cls) for cls in PREDICTORS])

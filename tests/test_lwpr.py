@@ -5,14 +5,8 @@ import pickle
 
 import numpy as np
 import pytest
-from sklearn.utils.estimator_checks import parametrize_with_checks
 
 from thomas.learning.lwpr import LWPR
-
-
-@parametrize_with_checks([LWPR()])
-def test_sklearn_compatible(estimator, check):
-    check(estimator)
 
 
 def cross(X):

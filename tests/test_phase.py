@@ -219,13 +219,11 @@ def test_decision_invariant_under_affine_changes_of_value_and_time(scale, shift,
 # -- the scikit-learn protocol (issue 12 item 2) and parameter checks (issue 13) ---------------
 
 
-def test_phase_detector_follows_the_estimator_protocol():
-    from estimator_checks import check_estimator_protocol
-
+def test_phase_detector_stores_its_arguments_and_detects_what_it_fits():
+    # the estimator protocol itself: tests/test_estimator_battery.py
     curves, _ = curve_collection("logistic_jump", 2, n_steps=80, seed=0, width=2)
     detector = PhaseDetector(smooth_models=["linear", "exponential"], n_bootstrap=9, seed=3,
-                             n_onsets=30, n_widths=6)
-    check_estimator_protocol(detector, fit_args=(curves,), fitted=lambda d: results_frame(d.results_))
+                             n_onsets=30, n_widths=6).fit(curves)
     assert detector.smooth_models == ["linear", "exponential"]  # stored as given, not a tuple
     assert [r.run for r in detector.results_] == list(dict.fromkeys(curves["run"]))
     assert results_frame(detector.results_).equals(results_frame(detector.detect(curves)))

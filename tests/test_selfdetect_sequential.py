@@ -7,7 +7,6 @@ import pandas as pd
 import pytest
 from scipy.stats import binomtest, ks_2samp
 
-from estimator_checks import check_estimator_protocol
 from thomas.errors import InputError
 from thomas.selfdetect import SelfDetector, ShiftedExponentialGaps, UniformGaps, synthetic_recording
 from thomas.selfdetect.estimator import frames_from_tables
@@ -239,17 +238,6 @@ def test_joint_test_is_calibrated_for_joints_that_do_not_move_the_feature():
         p.extend(values[0, [joints.index("j1"), joints.index("j2")]])
     p = np.array(p)
     assert binomtest(int(np.sum(p <= 0.1)), p.size, 0.1, alternative="greater").pvalue > 0.01
-
-
-# ------------------------------------------------------------------------- the protocol
-
-
-def test_self_detector_follows_the_estimator_protocol():
-    recording = synthetic_recording(5, duration_s=40.0, fps=15.0)
-    estimator = SelfDetector(test="circular-shift", alpha=0.1, correction="holm", estimate_delay=False)
-    check_estimator_protocol(estimator, fit_args=(recording.commands, recording.tracks), fitted=lambda d: d.to_frame())
-    sequential = SelfDetector(test="schedule-redraw", law=recording.law, estimate_delay=False)
-    check_estimator_protocol(sequential, fit_args=(recording.commands, recording.tracks), fitted=lambda d: d.to_frame())
 
 
 def test_constructor_does_not_validate_and_fit_does():

@@ -2,14 +2,8 @@
 
 import numpy as np
 import pytest
-from sklearn.utils.estimator_checks import parametrize_with_checks
 
 from thomas.learning.visual_model import VisualModel
-
-
-@parametrize_with_checks([VisualModel(random_state=0)])
-def test_sklearn_compatible(estimator, check):
-    check(estimator)
 
 
 def _energy_like_problem(n, seed):
