@@ -1,8 +1,8 @@
 """One battery of protocol checks for every estimator, detector and strategy of the package.
 
 :mod:`test_estimator_battery` finds what to check in the public exports and the registries (a
-new estimator, strategy, self test, entropy estimator or correction is checked without editing
-it) and calls the checks below; each check raises ``AssertionError`` naming what broke, and each
+new estimator, detector, strategy, self test, entropy estimator or correction is checked
+without editing it) and calls the checks below; each check raises ``AssertionError`` naming what broke, and each
 is shown to fail on a deliberately broken subclass of a real implementation.
 
 Estimators (scikit-learn protocol, :func:`check_estimator_protocol`)
@@ -17,6 +17,10 @@ Exploration strategies (:data:`thomas.exploration.STRATEGIES`)
     (:func:`check_strategy_determinism`); a clone makes the same decisions
     (:func:`check_strategy_clone`); a strategy pickled in mid-run continues with the same
     decisions (:func:`check_strategy_pickle`).
+Other detectors (exported classes that fit or detect, :func:`check_detector_protocol`)
+    constructor arguments stored under their names and round-tripping; the same result from
+    running twice, from a rebuilt and from a pickled detector; a stream pickled in mid-run
+    finishes with the same result.
 Self tests (:data:`thomas.selfdetect.TESTS`, :func:`check_self_test`)
     ``start`` gives a fresh :class:`~thomas.selfdetect.procedure.Procedure` on every call; on a
     small synthetic recording it advances, decides (arrays of shape (K,), p-values in [0, 1],
@@ -35,6 +39,7 @@ Corrections (:data:`thomas.information.significance.CORRECTIONS`, :func:`check_c
 from __future__ import annotations
 
 import copy
+import dataclasses
 import importlib
 import inspect
 import pickle
@@ -65,11 +70,30 @@ def public_estimators() -> list[type]:
     return [found[key] for key in sorted(found)]
 
 
+def public_detectors() -> list[type]:
+    """Every other exported class that fits or detects (a stream detector, a signal detector):
+    not a :class:`sklearn.base.BaseEstimator`, not an exploration strategy (checked on their own)."""
+    from thomas.exploration import ExplorationStrategy
+
+    found: dict[str, type] = {}
+    for module in pkgutil.iter_modules(thomas.__path__):
+        if not module.ispkg:
+            continue
+        package = importlib.import_module(f"thomas.{module.name}")
+        for name in getattr(package, "__all__", ()):
+            value = getattr(package, name)
+            if (inspect.isclass(value) and not issubclass(value, (BaseEstimator, ExplorationStrategy))
+                    and (hasattr(value, "fit") or hasattr(value, "detect"))):
+                found[f"{value.__module__}.{value.__qualname__}"] = value
+    return [found[key] for key in sorted(found)]
+
+
 # ----------------------------------------------------------------------------- estimators
 
 
 def _same(a: Any, b: Any) -> bool:
-    """Equal values (frames and arrays exactly, NaN equal to NaN); ``False`` otherwise."""
+    """Equal values (frames and arrays exactly, NaN equal to NaN, dataclasses and sequences item
+    by item); ``False`` otherwise."""
     try:
         if isinstance(a, pd.DataFrame):
             pd.testing.assert_frame_equal(a, b)
@@ -79,6 +103,12 @@ def _same(a: Any, b: Any) -> bool:
             return True
     except AssertionError:
         return False
+    if dataclasses.is_dataclass(a) and not isinstance(a, type):
+        return type(a) is type(b) and all(_same(getattr(a, f.name), getattr(b, f.name)) for f in dataclasses.fields(a))
+    if isinstance(a, (list, tuple)):
+        return isinstance(b, (list, tuple)) and len(a) == len(b) and all(_same(x, y) for x, y in zip(a, b))
+    if isinstance(a, float) and isinstance(b, float) and a != a:
+        return b != b
     return bool(a == b)
 
 
@@ -135,18 +165,19 @@ def check_estimator_protocol(
 # ----------------------------------------------------------------------------- strategies
 
 
-def strategy_params(strategy) -> dict[str, Any]:
-    """The strategy's constructor arguments, read back from the attributes of the same names."""
-    names = [p.name for p in inspect.signature(type(strategy).__init__).parameters.values()
+def constructor_params(obj) -> dict[str, Any]:
+    """``obj``'s constructor arguments, read back from the attributes of the same names."""
+    names = [p.name for p in inspect.signature(type(obj).__init__).parameters.values()
              if p.name != "self" and p.kind not in (p.VAR_POSITIONAL, p.VAR_KEYWORD)]
-    missing = [name for name in names if not hasattr(strategy, name)]
-    assert not missing, f"{type(strategy).__name__} does not store {missing} under their own names"
-    return {name: getattr(strategy, name) for name in names}
+    missing = [name for name in names if not hasattr(obj, name)]
+    assert not missing, f"{type(obj).__name__} does not store {missing} under their own names"
+    return {name: getattr(obj, name) for name in names}
 
 
-def strategy_clone(strategy):
-    """A new strategy built from ``strategy``'s constructor arguments (scikit-learn's clone)."""
-    return type(strategy)(**copy.deepcopy(strategy_params(strategy)))
+def rebuilt(obj):
+    """A new object built from ``obj``'s constructor arguments (scikit-learn's clone, for objects
+    that are not estimators)."""
+    return type(obj)(**copy.deepcopy(constructor_params(obj)))
 
 
 def decision_problems(n_decisions: int = 40, seed: int = 0, n_patches: int = 64) -> list:
@@ -196,23 +227,28 @@ def _same_decisions(a, b) -> bool:
     return len(a) == len(b) and all(pa == pb and (sa == sb or (sa != sa and sb != sb)) for (pa, sa), (pb, sb) in zip(a, b))
 
 
-def check_strategy_by_name(name: str) -> None:
-    """``make_strategy(name)`` builds the registered class, whose ``name`` is ``name``."""
+def check_strategy_by_name(name: str, strategies=None, make: Callable[[str], Any] | None = None) -> None:
+    """``make_strategy(name)`` builds the registered class, whose ``name`` is ``name``.
+
+    ``strategies`` and ``make`` default to :data:`thomas.exploration.STRATEGIES` and
+    :func:`thomas.exploration.make_strategy`.
+    """
     from thomas.exploration import STRATEGIES, make_strategy
 
-    strategy = make_strategy(name)
-    assert type(strategy) is STRATEGIES[name], f"make_strategy({name!r}) gave a {type(strategy).__name__}"
+    strategies = STRATEGIES if strategies is None else strategies
+    strategy = (make or make_strategy)(name)
+    assert type(strategy) is strategies[name], f"make_strategy({name!r}) gave a {type(strategy).__name__}"
     assert strategy.name == name, f"strategy registered as {name!r} calls itself {strategy.name!r}"
 
 
 def check_strategy_params(strategy) -> None:
     """Every constructor argument is stored under its name; a rebuilt strategy has the same ones."""
-    params = strategy_params(strategy)
-    rebuilt = strategy_clone(strategy)
-    assert strategy_params(rebuilt).keys() == params.keys()
+    params = constructor_params(strategy)
+    twin = rebuilt(strategy)
+    assert constructor_params(twin).keys() == params.keys()
     for name, value in params.items():
-        assert _same(strategy_params(rebuilt)[name], value), f"parameter {name} does not round-trip"
-    assert repr(rebuilt) == repr(strategy), f"{rebuilt!r} != {strategy!r}"
+        assert _same(constructor_params(twin)[name], value), f"parameter {name} does not round-trip"
+    assert repr(twin) == repr(strategy), f"{twin!r} != {strategy!r}"
 
 
 def check_strategy_determinism(make: Callable[[], Any], seed: int = 0) -> None:
@@ -226,7 +262,7 @@ def check_strategy_determinism(make: Callable[[], Any], seed: int = 0) -> None:
 def check_strategy_clone(strategy, seed: int = 0) -> None:
     """A clone of an unused ``strategy`` makes the decisions ``strategy`` makes (it is used up)."""
     problems = decision_problems(seed=seed)
-    twin = strategy_clone(strategy)
+    twin = rebuilt(strategy)
     expected = strategy_decisions(strategy, problems, np.random.default_rng(seed))
     assert _same_decisions(strategy_decisions(twin, problems, np.random.default_rng(seed)), expected), (
         "a clone made other decisions (configuration outside the constructor?)"
@@ -243,6 +279,46 @@ def check_strategy_pickle(strategy, seed: int = 0, split: int = 20) -> None:
     assert _same_decisions(strategy_decisions(restored, problems, restored_rng, start=split), expected), (
         "a pickled strategy continued with other decisions"
     )
+
+
+# ----------------------------------------------------------------------------- other detectors
+
+
+def check_detector_protocol(detector, run: Callable[[Any], Any],
+                            halves: tuple[Callable[[Any], None], Callable[[Any], Any]] | None = None) -> None:
+    """The protocol of a detector that is not a scikit-learn estimator (``detector`` is used up).
+
+    Parameters
+    ----------
+    detector
+        A new detector, with non-default parameters if possible.
+    run : callable
+        ``run(detector)`` fits or detects on fixed data and returns a comparable result.
+    halves : (callable, callable), optional
+        For a stream: ``first(detector)`` feeds the first part of the data, ``second(detector)``
+        the rest and returns the result; a detector pickled in between must finish the same.
+
+    Checks: every constructor argument is stored under its name and a detector rebuilt from them
+    has the same ones (and repr, where the class writes one); running twice gives the same result, and so do a rebuilt detector
+    and a pickled one; a stream pickled in mid-run finishes with the same result.
+    """
+    params = constructor_params(detector)
+    twin = rebuilt(detector)
+    for name, value in params.items():
+        assert _same(constructor_params(twin)[name], value), f"parameter {name} does not round-trip"
+    if type(detector).__repr__ is not object.__repr__:
+        assert repr(twin) == repr(detector), f"{twin!r} != {detector!r}"
+    fresh = _pickled(detector)
+    first = run(detector)
+    assert _same(first, run(detector)), "running twice on the same data gives another result"
+    assert _same(first, run(twin)), "a rebuilt detector gives another result (configuration outside the constructor?)"
+    assert _same(first, run(fresh)), "a pickled detector gives another result"
+    if halves is not None:
+        start, finish = halves
+        stream = rebuilt(detector)
+        start(stream)
+        restored = _pickled(stream)
+        assert _same(finish(stream), finish(restored)), "a detector pickled in mid-stream finishes otherwise"
 
 
 # ----------------------------------------------------------------------------- self tests

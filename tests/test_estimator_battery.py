@@ -20,6 +20,7 @@ from sklearn.utils.estimator_checks import parametrize_with_checks
 
 from estimator_checks import (
     check_correction,
+    check_detector_protocol,
     check_entropy_estimator,
     check_estimator_protocol,
     check_self_test,
@@ -28,6 +29,7 @@ from estimator_checks import (
     check_strategy_determinism,
     check_strategy_params,
     check_strategy_pickle,
+    public_detectors,
     public_estimators,
 )
 from thomas.exploration import (
@@ -41,8 +43,16 @@ from thomas.exploration import (
 from thomas.information.entropy import ESTIMATORS, PluginEstimator
 from thomas.information.significance import CORRECTIONS, bonferroni
 from thomas.learning import LWPR
-from thomas.selfdetect import TESTS, CircularShiftTest, GapPermutationTest, make_test, synthetic_recording
+from thomas.selfdetect import (
+    TESTS,
+    CircularShiftTest,
+    GapPermutationTest,
+    RegionSelfDetector,
+    make_test,
+    synthetic_recording,
+)
 from thomas.selfdetect.tests import BettingProcedure
+from thomas.sim.audio import BuzzerDetector
 
 ESTIMATORS_FOUND = public_estimators()
 PREDICTORS = [cls for cls in ESTIMATORS_FOUND if is_classifier(cls()) or is_regressor(cls())]
@@ -56,6 +66,7 @@ def _seeded(cls):
 def test_the_battery_finds_the_package_estimators():
     names = {cls.__name__ for cls in ESTIMATORS_FOUND}
     assert {"SelfDetector", "PhaseDetector", "LWPR", "VisualModel"} <= names
+    assert {"RegionSelfDetector", "BuzzerDetector"} <= {cls.__name__ for cls in public_detectors()}
     assert {"random", "uncertainty_reduction", "thompson_sampling"} <= set(STRATEGIES)
 
 
@@ -137,6 +148,74 @@ def test_estimator_protocol(cls, recording):
 @parametrize_with_checks([_seeded(cls) for cls in PREDICTORS])
 def test_predictors_pass_scikit_learn_checks(estimator, check):
     check(estimator)
+
+
+# ------------------------------------------------------------------------ other detectors
+
+
+def _small_video():
+    from thomas.selfdetect import synthetic_video
+
+    video = synthetic_video(1, width=96, height=64, fps=10.0, duration_s=40.0, n_self=2, n_other=2)
+    return video, list(video.frames())
+
+
+def _region_detector_case():
+    from thomas.selfdetect import RegionSelfDetector
+
+    video, frames = _small_video()
+    half = len(frames) // 2
+    times = np.array([t_s for t_s, _ in frames])
+    # the commands given before frame k: those after frame k - 1, up to frame k
+    before = np.searchsorted(times, video.command_times_s - 1e-9, side="left")
+
+    def feed(detector, start, stop):
+        for k in range(start, stop):
+            for c in video.command_times_s[before == k]:
+                detector.command(c)
+            detector.update(*frames[k])
+
+    def first(detector):
+        detector.start(video.fps, video.height, video.width)
+        feed(detector, 0, half)
+
+    def second(detector):
+        feed(detector, half, len(frames))
+        return detector.results()
+
+    def run(detector):
+        return detector.fit(frames, video.command_times_s, video.fps).results_
+
+    return RegionSelfDetector(alpha=0.1, min_onsets=3), run, (first, second)
+
+
+def _buzzer_detector_case():
+    from thomas.sim.audio import BuzzerDetector, synthesize_push_audio
+
+    rng = np.random.default_rng(0)
+    audios = []
+    for ring in (False, True, True, False):
+        ringing = np.zeros((300, 1), dtype=bool)
+        ringing[120:220] = ring
+        audios.append(synthesize_push_audio(ringing, np.array([3100.0]), rng.uniform(0, 2, 300), 0.002, rng))
+
+    def run(detector):
+        return [(detector.detect(audio), detector.events(audio)) for audio in audios]
+
+    return BuzzerDetector(snr_db=8.0), run, None
+
+
+DETECTOR_RECIPES = {"RegionSelfDetector": _region_detector_case, "BuzzerDetector": _buzzer_detector_case}
+"""Detector class name -> (new detector, ``run``, ``halves`` or None) for :func:`check_detector_protocol`."""
+DETECTORS_FOUND = public_detectors()
+
+
+@pytest.mark.parametrize("cls", DETECTORS_FOUND, ids=lambda cls: cls.__name__)
+def test_detector_protocol(cls):
+    assert cls.__name__ in DETECTOR_RECIPES, f"no data for {cls.__name__}: add a recipe to DETECTOR_RECIPES"
+    detector, run, halves = DETECTOR_RECIPES[cls.__name__]()
+    assert type(detector) is cls
+    check_detector_protocol(detector, run, halves)
 
 
 # ------------------------------------------------------------------------ strategies
@@ -289,10 +368,9 @@ class _Amnesiac(LearningProgress):
         return state
 
 
-def test_the_strategy_checks_catch_broken_strategies(monkeypatch):
-    monkeypatch.setitem(STRATEGIES, "misnamed", RandomChoice)
+def test_the_strategy_checks_catch_broken_strategies():
     with pytest.raises(AssertionError, match="calls itself 'random'"):
-        check_strategy_by_name("misnamed")
+        check_strategy_by_name("misnamed", {"misnamed": RandomChoice}, lambda name: RandomChoice())
     with pytest.raises(AssertionError, match=r"does not store \['greed'\]"):
         check_strategy_params(_Renamed())
     with pytest.raises(AssertionError, match="same seed and state"):
@@ -403,3 +481,63 @@ def _raw(p, alpha):
 def test_the_correction_checks_catch_broken_corrections(name, correction, message):
     with pytest.raises(AssertionError, match=message):
         check_correction(name, correction)
+
+
+class _Deaf(BuzzerDetector):
+    """Takes ``margin_db`` but does not store it."""
+
+    def __init__(self, *, margin_db: float = 6.0):
+        super().__init__(snr_db=margin_db)
+
+
+class _Flaky(BuzzerDetector):
+    """Hears the tone only some of the time."""
+
+    def detect(self, audio):
+        return bool(super().detect(audio) and np.random.default_rng().random() < 0.5)
+
+
+class _Gained(BuzzerDetector):
+    """Its input gain is set after construction, not in it."""
+
+    gain = 1.0
+
+    def detect(self, audio):
+        return super().detect(audio * self.gain)
+
+    def events(self, audio):
+        return super().events(audio * self.gain)
+
+
+class _Unpickled(BuzzerDetector):
+    """Comes back from pickling deaf."""
+
+    def __setstate__(self, state):
+        self.__dict__.update(state, snr_db=1e3)
+
+
+class _ForgetsOnsets(RegionSelfDetector):
+    """Comes back from pickling with its onset counts lost."""
+
+    def __setstate__(self, state):
+        self.__dict__.update(state)
+        if "_onsets" in state:
+            self._onsets = np.zeros_like(state["_onsets"])
+
+
+def _muted():
+    detector = _Gained(snr_db=8.0)
+    detector.gain = 0.0
+    return detector
+
+
+@pytest.mark.parametrize("make, message", [
+    (lambda: _Deaf(), r"does not store \['margin_db'\]"), (lambda: _Flaky(snr_db=8.0), "running twice"),
+    (_muted, "a rebuilt detector"), (lambda: _Unpickled(snr_db=8.0), "a pickled detector"),
+    (lambda: _ForgetsOnsets(alpha=0.1, min_onsets=3), "pickled in mid-stream"),
+], ids=["params", "determinism", "clone", "pickle", "mid-stream"])
+def test_the_detector_checks_catch_broken_detectors(make, message):
+    detector = make()
+    _, run, halves = DETECTOR_RECIPES[type(detector).__mro__[1].__name__]()
+    with pytest.raises(AssertionError, match=message):
+        check_detector_protocol(detector, run, halves)
