@@ -97,6 +97,28 @@ S_PER_CHECKPOINT = ("success_rate", "surprise_bits_mean", "lookalike_ap_mean", "
                     "precision_at_k_mean", "log_loss_bits_mean", "brier_mean")
 
 
+def reproduce_over_s(runs: Path, seed: int) -> bool:
+    """Rerun both strategies of one saved seed of the second study on the current code and say
+    whether every recorded value is the same (the runs were made in chunks, on changing code)."""
+    import tempfile
+
+    same = True
+    with tempfile.TemporaryDirectory() as scratch:
+        global S_SEEDS
+        saved_seeds, S_SEEDS = S_SEEDS, [seed]
+        try:
+            run_over_s(Path(scratch), max_minutes=60.0)
+        finally:
+            S_SEEDS = saved_seeds
+        for strategy in S_STRATEGIES:
+            name = f"{strategy}-seed{seed}.parquet"
+            old, new = (pd.read_parquet(folder / name).drop(columns="wall_s") for folder in (runs, Path(scratch)))
+            equal = old.equals(new)
+            same &= equal
+            print(f"{name}: {'identical' if equal else 'DIFFERENT'}", flush=True)
+    return same
+
+
 def run_over_s(runs: Path, max_minutes: float, part: int = 0, parts: int = 1) -> None:
     """Run the second study's runs in the registered order until done or ``max_minutes`` have
     passed (a run in progress is finished; saved runs are skipped). With ``parts`` > 1 this
@@ -343,9 +365,13 @@ def main() -> None:
                         help="with --over-s: start no new run after this many minutes")
     parser.add_argument("--part", default="1/1",
                         help="with --over-s: K/N runs every N-th seed from the K-th (two processes: 1/2 and 2/2)")
+    parser.add_argument("--reproduce", type=int, default=None, metavar="SEED",
+                        help="with --over-s: rerun this saved seed and compare it with its record")
     args = parser.parse_args()
     if args.over_s:
         part, parts = (int(v) for v in args.part.split("/"))
+        if args.reproduce is not None:
+            raise SystemExit(0 if reproduce_over_s(ROOT / "runs" / "h2-s", args.reproduce) else 1)
         runs = ROOT / "runs" / "h2-s" if args.runs == ROOT / "runs" / "h2" else args.runs
         out = STUDY_S if args.out == STUDY else args.out
         if not args.analyse_only:
