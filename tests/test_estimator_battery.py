@@ -1,16 +1,18 @@
 """The protocol battery (:mod:`estimator_checks`) over everything the package exports or registers.
 
-What is checked is found, not listed: the :class:`sklearn.base.BaseEstimator` subclasses in the
-subpackages' ``__all__``, and the registries of exploration strategies, self tests, entropy
-estimators and corrections. A classifier or regressor gets scikit-learn's own check suite on its
-generic data; any other estimator needs a recipe here (its data), and the test that every
-estimator has one fails until it is given. The last tests break a real implementation on
-purpose, once per check, to show that the check can fail.
+What is checked is found, not listed: the :class:`sklearn.base.BaseEstimator` subclasses and the
+other classes that fit or detect in the subpackages' ``__all__``, and the registries of
+exploration strategies, self tests, entropy estimators and corrections. A classifier or
+regressor gets scikit-learn's own check suite and the battery on generic data; any other
+estimator or detector needs a recipe here (its data), and its test fails until it is given one.
+The last tests break a real implementation on purpose, once per check, to show that the check
+can fail.
 """
 
 from __future__ import annotations
 
 import inspect
+import itertools
 
 import numpy as np
 import pytest
@@ -84,16 +86,16 @@ def _self_detector_cases(recording):
     for name, cls in TESTS.items():
         law = recording.law if cls.uses_law else None
         yield name, SelfDetector(test=name, alpha=0.1, correction="holm", law=law, estimate_delay=False,
-                                 seed=2), (recording.commands, recording.tracks)
+                                 seed=2), (recording.commands, recording.tracks), lambda d: d.to_frame()
 
 
 def _phase_detector_cases(recording):
     from thomas.analysis.generators import curve_collection
-    from thomas.analysis.phase import PhaseDetector
+    from thomas.analysis.phase import PhaseDetector, results_frame
 
     curves, _ = curve_collection("logistic_jump", 2, n_steps=80, seed=0, width=2)
     yield "logistic_jump", PhaseDetector(smooth_models=["linear", "exponential"], n_bootstrap=9, seed=3,
-                                         n_onsets=30, n_widths=6), (curves,)
+                                         n_onsets=30, n_widths=6), (curves,), lambda d: results_frame(d.results_)
 
 
 def _predictor_cases(cls):
@@ -102,45 +104,26 @@ def _predictor_cases(cls):
             X, y = make_classification(n_samples=120, n_features=4, random_state=0)
         else:
             X, y = make_regression(n_samples=120, n_features=2, noise=0.1, random_state=0)
-        yield "generic", _seeded(cls), (X, y)
+        yield "generic", _seeded(cls), (X, y), lambda e: e.predict(X)
 
     return cases
 
 
-def _fitted(estimator, fit_args):
-    if hasattr(estimator, "to_frame"):
-        return estimator.to_frame()
-    if hasattr(estimator, "results_"):
-        from thomas.analysis.phase import results_frame
-
-        return results_frame(estimator.results_)
-    return estimator.predict(fit_args[0])
-
-
-RECIPES = {"SelfDetector": _self_detector_cases, "PhaseDetector": _phase_detector_cases}
-"""Estimator class name -> cases (name, unfitted estimator with non-default parameters, fit arguments)."""
-
-
-def _recipe(cls):
-    if cls.__name__ in RECIPES:
-        return RECIPES[cls.__name__]
-    if cls in PREDICTORS:
-        return _predictor_cases(cls)
-    return None
-
-
-@pytest.mark.parametrize("cls", ESTIMATORS_FOUND, ids=lambda cls: cls.__name__)
-def test_every_public_estimator_has_a_recipe(cls):
-    assert _recipe(cls) is not None, f"no data for {cls.__name__}: add a recipe to RECIPES"
+ESTIMATOR_RECIPES = {"SelfDetector": _self_detector_cases, "PhaseDetector": _phase_detector_cases}
+"""Estimator class name -> its cases, given the synthetic recording: (name, unfitted estimator
+with non-default parameters, fit arguments, fitted estimator -> comparable result)."""
 
 
 @pytest.mark.parametrize("cls", ESTIMATORS_FOUND, ids=lambda cls: cls.__name__)
 def test_estimator_protocol(cls, recording):
-    cases = list(_recipe(cls)(recording))
+    recipe = ESTIMATOR_RECIPES.get(cls.__name__) or (_predictor_cases(cls) if cls in PREDICTORS else None)
+    assert recipe is not None, f"no data for {cls.__name__}: add a recipe to ESTIMATOR_RECIPES"
+    cases = list(recipe(recording))
     assert cases
-    for case, estimator, fit_args in cases:
+    for case, estimator, fit_args, fitted in cases:
+        assert type(estimator) is cls
         try:
-            check_estimator_protocol(estimator, fit_args=fit_args, fitted=lambda e: _fitted(e, fit_args))
+            check_estimator_protocol(estimator, fit_args=fit_args, fitted=fitted)
         except AssertionError as error:
             raise AssertionError(f"{cls.__name__} ({case}): {error}") from error
 
@@ -266,7 +249,7 @@ def test_the_oracle_of_plugin_entropy_is_scipy():
 
 # ------------------------------------------------------------------------ every check can fail
 
-_tags = iter(range(1, 10**6))
+_tags = itertools.count(1)
 
 
 class _Busy(LWPR):
@@ -344,10 +327,12 @@ class _Renamed(EpsilonGreedy):
 
 
 class _GlobalRandom(RandomChoice):
-    """Draws from a generator of its own, not the run's."""
+    """Draws from a generator shared by all its instances, not the run's."""
+
+    shared = np.random.default_rng(0)
 
     def choose(self, candidates, rng, landing=None):
-        return int(np.random.default_rng().integers(len(candidates))), float("nan")
+        return int(self.shared.integers(len(candidates))), float("nan")
 
 
 class _Tilted(UncertaintySampling):
@@ -394,11 +379,12 @@ class _SharedStart(CircularShiftTest):
 
 
 class _UnseededTest(GapPermutationTest):
-    """Permutes with a seed of its own choosing."""
+    """Permutes with a new seed of its own at every start."""
+
+    seeds = itertools.count(1)
 
     def monitor(self, setup):
-        seed = int(np.random.default_rng().integers(2**31))
-        return GapPermutationTest(n_permutations=self.n_permutations, seed=seed).monitor(setup)
+        return GapPermutationTest(n_permutations=self.n_permutations, seed=next(self.seeds)).monitor(setup)
 
 
 class _ForgetfulProcedure(BettingProcedure):
@@ -490,11 +476,12 @@ class _Deaf(BuzzerDetector):
         super().__init__(snr_db=margin_db)
 
 
-class _Flaky(BuzzerDetector):
-    """Hears the tone only some of the time."""
+class _Tiring(BuzzerDetector):
+    """Hears the tone the first three times only."""
 
     def detect(self, audio):
-        return bool(super().detect(audio) and np.random.default_rng().random() < 0.5)
+        self._heard = getattr(self, "_heard", 0) + 1
+        return bool(super().detect(audio) and self._heard <= 3)
 
 
 class _Gained(BuzzerDetector):
@@ -532,7 +519,7 @@ def _muted():
 
 
 @pytest.mark.parametrize("make, message", [
-    (lambda: _Deaf(), r"does not store \['margin_db'\]"), (lambda: _Flaky(snr_db=8.0), "running twice"),
+    (lambda: _Deaf(), r"does not store \['margin_db'\]"), (lambda: _Tiring(snr_db=8.0), "running twice"),
     (_muted, "a rebuilt detector"), (lambda: _Unpickled(snr_db=8.0), "a pickled detector"),
     (lambda: _ForgetsOnsets(alpha=0.1, min_onsets=3), "pickled in mid-stream"),
 ], ids=["params", "determinism", "clone", "pickle", "mid-stream"])
