@@ -201,6 +201,36 @@ def test_detector_protocol(cls):
     check_detector_protocol(detector, run, halves)
 
 
+@pytest.mark.parametrize("name", sorted(TESTS))
+def test_self_detector_streams_by_the_detector_protocol(name, recording):
+    """A streaming :class:`~thomas.selfdetect.SelfDetector` pickled in mid-stream goes on the same."""
+    import pandas as pd
+
+    from thomas.selfdetect import LookSchedule, SelfDetector
+    from thomas.selfdetect.estimator import frames_from_tables
+
+    frames = frames_from_tables(recording.commands, recording.tracks)
+    half = len(frames) // 2
+
+    def first(detector):
+        for frame in frames[:half]:
+            detector.update(frame)
+
+    def second(detector):
+        for frame in frames[half:]:
+            detector.update(frame)
+        assert detector.status(), "the stream never ran its test"
+        return pd.DataFrame([r.to_dict() for r in detector.status()]), detector.decided_at
+
+    def run(detector):
+        return detector.fit(recording.commands, recording.tracks).to_frame()
+
+    law = recording.law if TESTS[name].uses_law else None
+    detector = SelfDetector(test=name, alpha=0.1, law=law, looks=LookSchedule(10.0, 2.0, 2), estimate_delay=False,
+                            joints=False, seed=2)  # looks at 10 and 20 s: within the recording
+    check_detector_protocol(detector, run, (first, second))
+
+
 # ------------------------------------------------------------------------ strategies
 
 
