@@ -2,8 +2,9 @@
 
 :mod:`test_estimator_battery` finds what to check in the public exports and the registries (a
 new estimator, detector, strategy, self test, entropy estimator or correction is checked
-without editing it) and calls the checks below; each check raises ``AssertionError`` naming what broke, and each
-is shown to fail on a deliberately broken subclass of a real implementation.
+without editing it) and calls the checks below; each check raises ``AssertionError`` naming
+what broke, and each is shown to fail on a deliberately broken subclass of a real
+implementation.
 
 Estimators (scikit-learn protocol, :func:`check_estimator_protocol`)
     the constructor stores its arguments unchanged and nothing else; :func:`sklearn.base.clone`
@@ -56,8 +57,8 @@ import thomas
 # ----------------------------------------------------------------------------- discovery
 
 
-def public_estimators() -> list[type]:
-    """Every :class:`sklearn.base.BaseEstimator` subclass exported in a subpackage's ``__all__``."""
+def exported_classes() -> list[type]:
+    """Every class in a subpackage's ``__all__``, once, sorted by module and name."""
     found: dict[str, type] = {}
     for module in pkgutil.iter_modules(thomas.__path__):
         if not module.ispkg:
@@ -65,27 +66,23 @@ def public_estimators() -> list[type]:
         package = importlib.import_module(f"thomas.{module.name}")
         for name in getattr(package, "__all__", ()):
             value = getattr(package, name)
-            if inspect.isclass(value) and issubclass(value, BaseEstimator):
+            if inspect.isclass(value):
                 found[f"{value.__module__}.{value.__qualname__}"] = value
     return [found[key] for key in sorted(found)]
+
+
+def public_estimators() -> list[type]:
+    """The exported :class:`sklearn.base.BaseEstimator` subclasses."""
+    return [cls for cls in exported_classes() if issubclass(cls, BaseEstimator)]
 
 
 def public_detectors() -> list[type]:
-    """Every other exported class that fits or detects (a stream detector, a signal detector):
-    not a :class:`sklearn.base.BaseEstimator`, not an exploration strategy (checked on their own)."""
+    """The other exported classes that fit or detect (a stream detector, a signal detector); not
+    the exploration strategies, checked on their own."""
     from thomas.exploration import ExplorationStrategy
 
-    found: dict[str, type] = {}
-    for module in pkgutil.iter_modules(thomas.__path__):
-        if not module.ispkg:
-            continue
-        package = importlib.import_module(f"thomas.{module.name}")
-        for name in getattr(package, "__all__", ()):
-            value = getattr(package, name)
-            if (inspect.isclass(value) and not issubclass(value, (BaseEstimator, ExplorationStrategy))
-                    and (hasattr(value, "fit") or hasattr(value, "detect"))):
-                found[f"{value.__module__}.{value.__qualname__}"] = value
-    return [found[key] for key in sorted(found)]
+    return [cls for cls in exported_classes() if not issubclass(cls, (BaseEstimator, ExplorationStrategy))
+            and (hasattr(cls, "fit") or hasattr(cls, "detect"))]
 
 
 # ----------------------------------------------------------------------------- estimators
@@ -104,7 +101,8 @@ def _same(a: Any, b: Any) -> bool:
     except AssertionError:
         return False
     if dataclasses.is_dataclass(a) and not isinstance(a, type):
-        return type(a) is type(b) and all(_same(getattr(a, f.name), getattr(b, f.name)) for f in dataclasses.fields(a))
+        return type(a) is type(b) and all(_same(getattr(a, f.name), getattr(b, f.name))
+                                          for f in dataclasses.fields(a))
     if isinstance(a, (list, tuple)):
         return isinstance(b, (list, tuple)) and len(a) == len(b) and all(_same(x, y) for x, y in zip(a, b))
     if isinstance(a, float) and isinstance(b, float) and a != a:
@@ -162,7 +160,7 @@ def check_estimator_protocol(
     assert _same(first, fitted(_pickled(estimator))), "a pickled estimator gives another result"
 
 
-# ----------------------------------------------------------------------------- strategies
+# ----------------------------------------------------------------------------- not estimators
 
 
 def constructor_params(obj) -> dict[str, Any]:
@@ -178,6 +176,9 @@ def rebuilt(obj):
     """A new object built from ``obj``'s constructor arguments (scikit-learn's clone, for objects
     that are not estimators)."""
     return type(obj)(**copy.deepcopy(constructor_params(obj)))
+
+
+# ----------------------------------------------------------------------------- strategies
 
 
 def decision_problems(n_decisions: int = 40, seed: int = 0, n_patches: int = 64) -> list:
@@ -211,7 +212,7 @@ def strategy_decisions(strategy, problems, rng: np.random.Generator, start: int 
     Returns
     -------
     list of (int, float)
-        Chosen position and its score (NaN-safe: compared with :func:`_same_decisions`).
+        Chosen position and its score (NaN for strategies that do not rank).
     """
     out = []
     for candidates, rings in problems[start:stop]:
@@ -221,10 +222,6 @@ def strategy_decisions(strategy, problems, rng: np.random.Generator, start: int 
         strategy.update(int(candidates.patches[position]), float(candidates.visual_proba[position, 1]),
                         bool(rings[position]))
     return out
-
-
-def _same_decisions(a, b) -> bool:
-    return len(a) == len(b) and all(pa == pb and (sa == sb or (sa != sa and sb != sb)) for (pa, sa), (pb, sb) in zip(a, b))
 
 
 def check_strategy_by_name(name: str, strategies=None, make: Callable[[str], Any] | None = None) -> None:
@@ -256,7 +253,7 @@ def check_strategy_determinism(make: Callable[[], Any], seed: int = 0) -> None:
     problems = decision_problems(seed=seed)
     first = strategy_decisions(make(), problems, np.random.default_rng(seed))
     second = strategy_decisions(make(), problems, np.random.default_rng(seed))
-    assert _same_decisions(first, second), "the same seed and state gave other decisions"
+    assert _same(first, second), "the same seed and state gave other decisions"
 
 
 def check_strategy_clone(strategy, seed: int = 0) -> None:
@@ -264,7 +261,7 @@ def check_strategy_clone(strategy, seed: int = 0) -> None:
     problems = decision_problems(seed=seed)
     twin = rebuilt(strategy)
     expected = strategy_decisions(strategy, problems, np.random.default_rng(seed))
-    assert _same_decisions(strategy_decisions(twin, problems, np.random.default_rng(seed)), expected), (
+    assert _same(strategy_decisions(twin, problems, np.random.default_rng(seed)), expected), (
         "a clone made other decisions (configuration outside the constructor?)"
     )
 
@@ -276,7 +273,7 @@ def check_strategy_pickle(strategy, seed: int = 0, split: int = 20) -> None:
     strategy_decisions(strategy, problems, rng, stop=split)
     restored, restored_rng = _pickled((strategy, rng))
     expected = strategy_decisions(strategy, problems, rng, start=split)
-    assert _same_decisions(strategy_decisions(restored, problems, restored_rng, start=split), expected), (
+    assert _same(strategy_decisions(restored, problems, restored_rng, start=split), expected), (
         "a pickled strategy continued with other decisions"
     )
 
@@ -299,8 +296,9 @@ def check_detector_protocol(detector, run: Callable[[Any], Any],
         the rest and returns the result; a detector pickled in between must finish the same.
 
     Checks: every constructor argument is stored under its name and a detector rebuilt from them
-    has the same ones (and repr, where the class writes one); running twice gives the same result, and so do a rebuilt detector
-    and a pickled one; a stream pickled in mid-run finishes with the same result.
+    has the same ones (and repr, where the class writes one); running twice gives the same
+    result, and so do a rebuilt and a pickled detector; a stream pickled in mid-run finishes
+    with the same result.
     """
     params = constructor_params(detector)
     twin = rebuilt(detector)
@@ -311,7 +309,7 @@ def check_detector_protocol(detector, run: Callable[[Any], Any],
     fresh = _pickled(detector)
     first = run(detector)
     assert _same(first, run(detector)), "running twice on the same data gives another result"
-    assert _same(first, run(twin)), "a rebuilt detector gives another result (configuration outside the constructor?)"
+    assert _same(first, run(twin)), "a rebuilt detector gives another result (set outside the constructor?)"
     assert _same(first, run(fresh)), "a pickled detector gives another result"
     if halves is not None:
         start, finish = halves

@@ -226,8 +226,8 @@ def test_self_detector_streams_by_the_detector_protocol(name, recording):
         return detector.fit(recording.commands, recording.tracks).to_frame()
 
     law = recording.law if TESTS[name].uses_law else None
-    detector = SelfDetector(test=name, alpha=0.1, law=law, looks=LookSchedule(10.0, 2.0, 2), estimate_delay=False,
-                            joints=False, seed=2)  # looks at 10 and 20 s: within the recording
+    looks = LookSchedule(10.0, 2.0, 2)  # at 10 and 20 s: within the recording
+    detector = SelfDetector(test=name, alpha=0.1, law=law, looks=looks, estimate_delay=False, joints=False, seed=2)
     check_detector_protocol(detector, run, (first, second))
 
 
@@ -339,7 +339,8 @@ class _Unpicklable(LWPR):
 
 
 @pytest.mark.parametrize("cls, message", [
-    (_Busy, r"\['n_seen'\] beyond its parameters"), (_Selfless, "does not return self"), (_Meddling, "fit changed parameter"),
+    (_Busy, r"\['n_seen'\] beyond its parameters"), (_Selfless, "does not return self"),
+    (_Meddling, "fit changed parameter"),
     (_Drifting, "fitting twice"), (_Tagged, "fitted clone disagrees"), (_Unpicklable, "does not pickle"),
 ], ids=lambda value: value.__name__ if isinstance(value, type) else None)
 def test_the_estimator_checks_catch_broken_estimators(cls, message):
