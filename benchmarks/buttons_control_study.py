@@ -490,10 +490,10 @@ def figures(tables: dict, out: Path) -> None:
             part = curves[(curves.family == family) & (curves.branch == branch)]
             axes[0, k].plot(part.amplitude_px, part.success, style, ms=3, label=branch)
             axes[1, k].plot(part.amplitude_px, part.memory_p_chosen, style, ms=3, label=branch)
-        axes[0, k].set_title(family)
+        axes[0, k].set_title(f"{family} (means over runs)")
         axes[1, k].set_xlabel("amplitude d of the alternating move (px)")
-    axes[0, 0].set_ylabel("mean success right after the move")
-    axes[1, 0].set_ylabel("mean memory Pr(buzzer) of the chosen patches")
+    axes[0, 0].set_ylabel("success right after")
+    axes[1, 0].set_ylabel("memory Pr(buzzer), chosen")
     axes[0, 0].legend(fontsize=7)
     fig.tight_layout()
     save_figure(fig, out / "hysteresis.png")
