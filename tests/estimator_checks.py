@@ -13,13 +13,13 @@ Estimators (scikit-learn protocol, :func:`check_estimator_protocol`)
     estimator pickles and the copy gives the same result.
 Exploration strategies (:data:`thomas.exploration.STRATEGIES`)
     constructible by name (:func:`check_strategy_by_name`); every constructor argument is stored
-    under its own name and a strategy rebuilt from them has the same parameters and repr
+    under its own name, as given, and a strategy rebuilt from them has the same parameters and repr
     (:func:`check_strategy_params`); the same seed and state give the same decisions
     (:func:`check_strategy_determinism`); a clone makes the same decisions
     (:func:`check_strategy_clone`); a strategy pickled in mid-run continues with the same
     decisions (:func:`check_strategy_pickle`).
 Other detectors (exported classes that fit or detect, :func:`check_detector_protocol`)
-    constructor arguments stored under their names and round-tripping; the same result from
+    constructor arguments stored under their names, as given, and round-tripping; the same result from
     running twice, from a rebuilt and from a pickled detector; a stream pickled in mid-run
     finishes with the same result.
 Self tests (:data:`thomas.selfdetect.TESTS`, :func:`check_self_test`)
@@ -238,9 +238,32 @@ def check_strategy_by_name(name: str, strategies=None, make: Callable[[str], Any
     assert strategy.name == name, f"strategy registered as {name!r} calls itself {strategy.name!r}"
 
 
+def _other_value(value):
+    """A value of the same type as a numeric or boolean default, different from it; else ``None``."""
+    if isinstance(value, bool):
+        return not value
+    if isinstance(value, int):
+        return value + 1
+    if isinstance(value, float):
+        return value / 2 if value else 0.5
+    return None
+
+
+def _check_stored_as_given(obj) -> None:
+    """Each numeric or boolean constructor argument, set to another value, is stored as given."""
+    params = constructor_params(obj)
+    for name, value in params.items():
+        other = _other_value(value)
+        if other is not None:
+            stored = constructor_params(type(obj)(**{**params, name: other}))[name]
+            assert stored == other and type(stored) is type(other), f"{name}={other!r} is stored as {stored!r}"
+
+
 def check_strategy_params(strategy) -> None:
-    """Every constructor argument is stored under its name; a rebuilt strategy has the same ones."""
+    """Every constructor argument is stored under its name, as given (numbers and flags are also
+    tried at another value, one at a time); a rebuilt strategy has the same ones and repr."""
     params = constructor_params(strategy)
+    _check_stored_as_given(strategy)
     twin = rebuilt(strategy)
     assert constructor_params(twin).keys() == params.keys()
     for name, value in params.items():
@@ -295,12 +318,13 @@ def check_detector_protocol(detector, run: Callable[[Any], Any],
         For a stream: ``first(detector)`` feeds the first part of the data, ``second(detector)``
         the rest and returns the result; a detector pickled in between must finish the same.
 
-    Checks: every constructor argument is stored under its name and a detector rebuilt from them
-    has the same ones (and repr, where the class writes one); running twice gives the same
-    result, and so do a rebuilt and a pickled detector; a stream pickled in mid-run finishes
-    with the same result.
+    Checks: every constructor argument is stored under its name, as given (numbers and flags are
+    also tried at another value, one at a time), and a detector rebuilt from them has the same
+    ones (and repr, where the class writes one); running twice gives the same result, and so do
+    a rebuilt and a pickled detector; a stream pickled in mid-run finishes with the same result.
     """
     params = constructor_params(detector)
+    _check_stored_as_given(detector)
     twin = rebuilt(detector)
     for name, value in params.items():
         assert _same(constructor_params(twin)[name], value), f"parameter {name} does not round-trip"

@@ -39,6 +39,7 @@ from thomas.exploration import (
     EpsilonGreedy,
     LearningProgress,
     RandomChoice,
+    ThompsonSampling,
     UncertaintySampling,
     make_strategy,
 )
@@ -357,6 +358,13 @@ class _Renamed(EpsilonGreedy):
         super().__init__(epsilon=1.0 - greed, criterion=criterion)
 
 
+class _Stubborn(ThompsonSampling):
+    """Keeps its prior weight whatever it is given."""
+
+    def __init__(self, *, prior_presses: float = 2.0):
+        super().__init__(prior_presses=2.0)
+
+
 class _GlobalRandom(RandomChoice):
     """Draws from a generator shared by all its instances, not the run's."""
 
@@ -389,6 +397,8 @@ def test_the_strategy_checks_catch_broken_strategies():
         check_strategy_by_name("misnamed", {"misnamed": RandomChoice}, lambda name: RandomChoice())
     with pytest.raises(AssertionError, match=r"does not store \['greed'\]"):
         check_strategy_params(_Renamed())
+    with pytest.raises(AssertionError, match="prior_presses=1.0 is stored as 2.0"):
+        check_strategy_params(_Stubborn())
     with pytest.raises(AssertionError, match="same seed and state"):
         check_strategy_determinism(_GlobalRandom)
     tilted = _Tilted()
