@@ -472,11 +472,13 @@ CORRECTION_ORACLES: dict[str, Callable[[np.ndarray], np.ndarray]] = {
 
 
 def p_value_sets(seed: int = 0) -> list[np.ndarray]:
-    """p-values with ties, exact zeros and ones, a few strong signals among uniform nulls."""
+    """p-values with ties, exact zeros and ones, a few strong signals among uniform nulls (also
+    sorted)."""
     rng = np.random.default_rng(seed)
     sets = [rng.uniform(size=m) for m in (1, 2, 7, 50)]
     mixed = np.r_[rng.uniform(size=30), rng.uniform(0, 1e-3, size=8)]
-    sets += [mixed, np.array([0.01, 0.01, 0.02, 0.02, 0.5, 1.0, 0.0]), np.round(rng.uniform(size=40), 1)]
+    sets += [mixed, np.sort(mixed), np.array([0.01, 0.01, 0.02, 0.02, 0.5, 1.0, 0.0]),
+             np.round(rng.uniform(size=40), 1)]
     return sets
 
 

@@ -11,6 +11,7 @@ can fail.
 
 from __future__ import annotations
 
+import dataclasses
 import inspect
 import itertools
 
@@ -44,7 +45,7 @@ from thomas.exploration import (
     make_strategy,
 )
 from thomas.information.entropy import ESTIMATORS, PluginEstimator
-from thomas.information.significance import CORRECTIONS, bonferroni
+from thomas.information.significance import CORRECTIONS, bonferroni, holm
 from thomas.learning import LWPR
 from thomas.selfdetect import (
     TESTS,
@@ -54,6 +55,7 @@ from thomas.selfdetect import (
     make_test,
     synthetic_recording,
 )
+from thomas.selfdetect.looks import LookProcedure
 from thomas.selfdetect.tests import BettingProcedure
 from thomas.sim.audio import BuzzerDetector
 
@@ -410,6 +412,19 @@ def test_the_strategy_checks_catch_broken_strategies():
     check_strategy_pickle(LearningProgress(epsilon=0.0))  # the real one remembers
 
 
+class _LenientProcedure(LookProcedure):
+    def decide(self, variables):
+        decision = super().decide(variables)
+        return dataclasses.replace(decision, q_value=decision.p_value / 2)
+
+
+class _Lenient(CircularShiftTest):
+    """Adjusts its p-values downwards."""
+
+    def start(self, setup):
+        return _LenientProcedure(self, setup)
+
+
 class _SharedStart(CircularShiftTest):
     """Hands out one procedure, whoever asks."""
 
@@ -443,7 +458,7 @@ class _ForgetfulTest(GapPermutationTest):
 
 
 @pytest.mark.parametrize("test, message", [
-    (_SharedStart(), "the same procedure twice"), (_UnseededTest(), "second start disagrees"),
+    (_Lenient(), "adjusted p-value is smaller"), (_SharedStart(), "the same procedure twice"), (_UnseededTest(), "second start disagrees"),
     (_ForgetfulTest(), "evidence after pickling"),
 ], ids=lambda value: type(value).__name__ if not isinstance(value, str) else None)
 def test_the_self_test_checks_catch_broken_tests(test, message, recording):
@@ -501,9 +516,14 @@ def _raw(p, alpha):
     return adjusted <= alpha, adjusted
 
 
+def _moody(p, alpha):
+    """Holm on sorted input, Bonferroni otherwise."""
+    return holm(p, alpha) if np.all(np.diff(p) >= 0) else bonferroni(p, alpha)
+
+
 @pytest.mark.parametrize("name, correction, message", [
-    ("bh", bonferroni, "bh != oracle"), ("holm", _unsorted_holm, "holm: "), ("bonferroni", _strict, "reject !="),
-    ("new", _raw, "not monotone"),
+    ("bh", bonferroni, "bh != oracle"), ("holm", _unsorted_holm, r"holm: adjusted outside \[p, 1\]"),
+    ("bonferroni", _strict, "reject !="), ("new", _raw, "not monotone"), ("new", _moody, "order of the input"),
 ], ids=lambda value: getattr(value, "__name__", None) if callable(value) else None)
 def test_the_correction_checks_catch_broken_corrections(name, correction, message):
     with pytest.raises(AssertionError, match=message):
