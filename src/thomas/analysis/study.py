@@ -37,6 +37,7 @@ __all__ = ["PhaseStudy", "load_sweep_results", "sweep_curves", "rows_without_val
            "analyse_sweep", "coincidence", "paired_lag", "write_study"]
 
 RESULTS_FILE = "results.parquet"
+"""A sweep's records in spec order (written by :mod:`thomas.experiments.sweep` when every run is recorded)."""
 BOOTSTRAP_REPLICATES = 2000
 MIN_PAIRS = 5
 """Seeds with a transition in both metrics needed for a coincidence test."""

@@ -12,6 +12,7 @@ from pathlib import Path
 import numpy as np
 
 from thomas.errors import InputError
+from thomas.analysis.study import RESULTS_FILE
 from thomas.experiments.records import config_id
 from thomas.params import Seed, check
 
@@ -19,8 +20,6 @@ SPEC_FILE = "sweep.json"
 """The spec of the sweep in its folder (a resumed sweep must match it)."""
 RUNS_FOLDER = "runs"
 """The folder of the run records, ``runs/<config_id>/seed-<seed>.parquet``."""
-RESULTS_FILE = "results.parquet"
-"""All records in spec order, written when every run is recorded."""
 SUMMARY_FILE = "summary.json"
 """Counts and failures of the last call."""
 MAX_RUNS = 1_000_000
