@@ -123,18 +123,6 @@ def bonferroni(p_values, alpha: float = 0.05) -> tuple[np.ndarray, np.ndarray]:
     return adjusted <= alpha, adjusted
 
 
-CORRECTIONS: dict[str, Callable[..., tuple[np.ndarray, np.ndarray]]] = {
-    "bh": benjamini_hochberg,
-    "by": benjamini_yekutieli,
-    "holm": holm,
-    "bonferroni": bonferroni,
-}
-"""Multiple-testing corrections by name, each ``(p_values, alpha) -> (reject, adjusted)``:
-``"bh"`` and ``"by"`` control the false discovery rate, ``"holm"`` and ``"bonferroni"`` the
-family-wise error rate."""
-
-
-
 CORRECTIONS: Registry[Callable[..., tuple[np.ndarray, np.ndarray]]] = Registry(
     "correction",
     {"bh": benjamini_hochberg, "by": benjamini_yekutieli, "holm": holm, "bonferroni": bonferroni},
