@@ -28,6 +28,7 @@ from typing import ClassVar
 import numpy as np
 
 from thomas.errors import InputError
+from thomas.registry import Registry
 from thomas.learning.memory import OUTCOME_BUZZER, check_smoothing, smoothed_probabilities
 
 __all__ = [
@@ -203,15 +204,14 @@ def argmax_random_ties(scores: np.ndarray, rng: np.random.Generator) -> int:
     return int(best[rng.integers(best.size)])
 
 
-STRATEGIES: dict[str, type[ExplorationStrategy]] = {}
+STRATEGIES: Registry[type[ExplorationStrategy]] = Registry("exploration strategy")
 """Registered strategies by name."""
 
 
 def register_strategy(cls: type[ExplorationStrategy]) -> type[ExplorationStrategy]:
     """Class decorator: add ``cls`` to :data:`STRATEGIES` under ``cls.name``."""
-    if cls.name in STRATEGIES and STRATEGIES[cls.name] is not cls:
-        raise InputError(f"strategy name {cls.name!r} is already registered")
-    STRATEGIES[cls.name] = cls
+    if cls.name not in STRATEGIES or STRATEGIES[cls.name] is not cls:
+        STRATEGIES.register(cls.name, cls)  # another class under a taken name: ValueError
     return cls
 
 
@@ -228,10 +228,4 @@ def make_strategy(name: str, **params) -> ExplorationStrategy:
     thomas.errors.InputError
         If ``name`` is not registered; the message lists the valid names.
     """
-    try:
-        cls = STRATEGIES[name]
-    except (KeyError, TypeError):
-        raise InputError(
-            f"unknown exploration strategy {name!r}; valid: {', '.join(available_strategies())}"
-        ) from None
-    return cls(**params)
+    return STRATEGIES.get(name)(**params)

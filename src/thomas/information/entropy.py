@@ -49,6 +49,7 @@ import numpy as np
 from scipy.special import digamma, gammaln, xlogy
 
 from thomas.errors import InputError
+from thomas.registry import Registry
 
 __all__ = [
     "ESTIMATORS",
@@ -694,7 +695,7 @@ class DirichletEstimator(EntropyEstimator):
         return np.maximum(-xlogy(smoothed, smoothed).sum(axis=1), 0.0)
 
 
-ESTIMATORS: dict[str, EntropyEstimator] = {
+ESTIMATORS: Registry[EntropyEstimator] = Registry("entropy estimator", {
     estimator.name: estimator
     for estimator in (
         PluginEstimator(),
@@ -711,7 +712,7 @@ ESTIMATORS: dict[str, EntropyEstimator] = {
         DirichletEstimator(),
         CoverageEstimator(),
     )
-}
+})
 """Entropy estimators by name: ``plugin``, ``miller_madow``, ``jackknife``, ``chao_shen``,
 ``grassberger``, ``grassberger_1988``, ``nsb``, ``james_stein``, ``zhang``, ``bonachela``,
 ``chao_wang_jost``, ``dirichlet`` (Jeffreys prior by default; others with ``prior=``),
@@ -738,12 +739,7 @@ def get_estimator(estimator: str | EntropyEstimator, **options) -> EntropyEstima
         if options:
             raise InputError(f"options {sorted(options)} cannot be given with an estimator instance")
         return estimator
-    try:
-        found = ESTIMATORS[estimator]
-    except (KeyError, TypeError):
-        raise InputError(
-            f"unknown entropy estimator {estimator!r}; valid: {', '.join(sorted(ESTIMATORS))}"
-        ) from None
+    found = ESTIMATORS.get(estimator)
     if not options:
         return found
     try:

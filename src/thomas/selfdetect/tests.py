@@ -53,6 +53,7 @@ import numpy as np
 import pandas as pd
 
 from thomas.errors import InputError
+from thomas.registry import Registry
 from thomas.information.bounds import p_star
 from thomas.information.significance import (
     DEFAULT_CLUSTER_QUANTILE,
@@ -502,14 +503,14 @@ class TransferEntropyTest(IndependenceTest):
         return mi, p
 
 
-TESTS: dict[str, type] = {
+TESTS: Registry[type] = Registry("test", {
     "gap-permutation": GapPermutationTest,
     "circular-shift": CircularShiftTest,
     "schedule-redraw": ScheduleRedrawTest,
     "g-test": GTest,
     "p-star": PStarTest,
     "transfer-entropy": TransferEntropyTest,
-}
+})
 """Test name -> class."""
 
 
@@ -523,9 +524,8 @@ def make_test(test, **options) -> SelfTest:
     """
     if isinstance(test, SelfTest):
         return test
-    if not isinstance(test, str) or test not in TESTS:
-        raise InputError(f"unknown test {test!r}; choose one of {', '.join(sorted(TESTS))}", option="test")
+    cls = TESTS.get(test, option="test")
     try:
-        return TESTS[test](**options)
+        return cls(**options)
     except TypeError as error:
         raise InputError(f"bad options for test {test!r}: {error}") from None

@@ -37,6 +37,7 @@ from os import PathLike
 import numpy as np
 
 from thomas.errors import InputError
+from thomas.registry import Registry
 from thomas.sim.lighting import LightSpec
 from thomas.sim.lookalike import LOOKALIKE_PREFIX, Decoration
 from thomas.sim.markers import MAX_SURFACE_SATURATION
@@ -377,15 +378,14 @@ class PanelFamily(ABC):
         """Draw the panel of ``seed`` (the same seed gives the same, validated panel)."""
 
 
-_FAMILIES: dict[str, PanelFamily] = {}
+_FAMILIES: Registry[PanelFamily] = Registry("panel family")
 
 
 def register_panel_family(family: PanelFamily) -> PanelFamily:
     """Add ``family`` to the registry under ``family.name`` (returned, for chaining)."""
     if not family.name:
         raise ValueError(f"{type(family).__name__} has no name")
-    _FAMILIES[family.name] = family
-    return family
+    return _FAMILIES.register(family.name, family, replace=True)
 
 
 def _load_builtin_families() -> None:
@@ -403,10 +403,7 @@ def available_panel_families() -> list[str]:
 def panel_family(name: str) -> PanelFamily:
     """The registered family called ``name``; :class:`~thomas.errors.InputError` listing the valid ones."""
     _load_builtin_families()
-    if not isinstance(name, str) or name not in _FAMILIES:
-        raise InputError(f"unknown panel family {name!r}; valid: {', '.join(sorted(_FAMILIES))}",
-                         option="panel_family")
-    return _FAMILIES[name]
+    return _FAMILIES.get(name, option="panel_family")
 
 
 def generate_panel(seed: int | np.random.Generator, family: str = "classic") -> PanelSpec:
