@@ -170,6 +170,16 @@ def analyse_over_s(runs: Path, out: Path, seed: int = 0) -> pd.DataFrame:
     if not files:
         raise SystemExit(f"no runs under {runs}")
     results = pd.concat([pd.read_parquet(f) for f in files], ignore_index=True)
+    complete = results.groupby("seed").strategy.nunique() == len(S_STRATEGIES)
+    prefix = []
+    for seed in S_SEEDS:  # the registered compute rule: the first n seeds with both strategies
+        if not complete.get(seed, False):
+            break
+        prefix.append(seed)
+    print(f"seeds with both strategies, in order from {S_SEEDS[0]}: {len(prefix)}; runs left out: "
+          f"{int((~results.seed.isin(prefix)).sum() and results[~results.seed.isin(prefix)].groupby(['strategy', 'seed']).ngroups)}",
+          flush=True)
+    results = results[results.seed.isin(prefix)].copy()
     results["config_id"] = results["strategy"]
     results["buzzer_detected"] = results["buzzer_detected"].astype(float)
     metrics = {**S_REPRESENTATION, "success_rate": "rise"}
