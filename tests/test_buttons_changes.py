@@ -250,3 +250,18 @@ def test_a_run_with_changes_checkpoints_after_each_and_reports_them(tmp_path):
     assert (moved["noticed_push"] == 4) == (moved["forgotten_cells"] > 0)
     assert dark["forgotten_cells"] == 0 and dark["noticed_push"] is None
     assert forgot["what"] == "forget=memory" and result.robot.memory_counts.sum() == 0
+
+
+def test_forgetting_the_memory_also_forgets_audio_density_labels():
+    frame = _frame(3)
+    config = ButtonsConfig(n_candidates=20, novel_panel_seeds=(), push_depth=None, labels="audio-density")
+    learner = ButtonLearner(patch_features(frame, dtype=np.float64), frame.shape[:2], -np.ones(2),
+                            np.ones(2), config, np.random.default_rng(0), frame=frame)
+    track = np.tile([[55.0, 35.0]], (40, 1))  # 40 tracked frames of buzzing at one place
+    learner.label_source.update(None, True, track)
+    patches, _ = learner.label_source.labels(learner.memory)
+    assert patches.size > 0
+    learner.forget("memory")
+    patches, _ = learner.label_source.labels(learner.memory)
+    assert patches.size == 0
+    assert not learner.label_source.scores().any()

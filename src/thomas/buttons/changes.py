@@ -180,8 +180,11 @@ def check_changes(changes, scene: Scene, camera, *, option: str = "--change") ->
                                  f"too far: {error}") from None
 
 
-def build_env(scene: Scene, *, seed: int | None = None, option: str = "--change"):
+def build_env(scene: Scene, *, seed: int | None = None, option: str = "--change", contacts: str = "tip"):
     """A doorbell env of ``scene``, reset with ``seed``; returns (env, observation).
+
+    ``contacts`` is the run's finger-contact mode (:data:`thomas.sim.push.CONTACT_MODES`), kept
+    through every change of the world.
 
     Raises
     ------
@@ -192,7 +195,7 @@ def build_env(scene: Scene, *, seed: int | None = None, option: str = "--change"
     from thomas.buttons.config import make_doorbell_env
     from thomas.sim.panel import generate_panel
 
-    env = make_doorbell_env(scene.panel_seed, scene.family)
+    env = make_doorbell_env(scene.panel_seed, scene.family, contacts=contacts)
     if scene.shift_px != (0.0, 0.0):
         spec = env.unwrapped.panel
         pose = moved_pose(spec, env.unwrapped.camera, scene.shift_px)
@@ -201,7 +204,7 @@ def build_env(scene: Scene, *, seed: int | None = None, option: str = "--change"
             moved = dataclasses.replace(generate_panel(scene.panel_seed, scene.family), pose=pose).validate()
         except ValueError as error:
             raise InputError(f"{option}: a shift of {scene.shift_px} px moves the panel too far: {error}") from None
-        env = make_doorbell_env(scene.panel_seed, scene.family, panel=moved)
+        env = make_doorbell_env(scene.panel_seed, scene.family, panel=moved, contacts=contacts)
     if scene.light_level != 1.0:
         env.unwrapped.set_light_level(scene.light_level)
     observation, _ = env.reset(seed=seed)

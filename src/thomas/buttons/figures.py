@@ -31,6 +31,7 @@ from matplotlib.figure import Figure
 from scipy import stats
 
 from thomas.io.atomic import FIGURE_DPI, save_figure
+from thomas.vision.features import PATCH_SIZE_PX
 
 __all__ = ["plot_success_curve", "plot_press_cloud", "plot_novel_heatmap", "plot_learning_curves",
            "plot_contacts", "plot_audio_density", "write_figures", "save_figure", "FIGURE_FILES"]
@@ -44,7 +45,6 @@ FIGURE_FILES = {
 }
 """File names :func:`write_figures` writes into the run folder."""
 CONFIDENCE = 0.95
-PATCH_SIZE_PX = 10
 BUZZER_COLOUR, SILENT_COLOUR = "#1a9850", "#d73027"
 #: Colours of the finger parts in Fig. 7, and of the tracked point.
 PART_COLOURS = {"tip": "#4d4d4d", "pad": "#1f78b4", "side": "#ff7f00", "knuckle": "#e7298a"}

@@ -174,6 +174,8 @@ class ButtonLearner:
         elif what == "memory":
             self.memory = VisuospatialMemory(self.n_patches, n_outcomes=N_OUTCOMES_DOORBELL,
                                              smoothing=self.config.smoothing)
+            self.label_source = make_label_source(getattr(self.config, "labels", DEFAULT_LABELS),
+                                                  self.rows, self.cols)
         elif what == "forward":
             self.forward_model = self._new_forward_model()
             self.n_forward_samples = 0

@@ -308,10 +308,12 @@ def run_buttons(
                 scene = apply_change(scene, change)
         if (scene.panel_seed, scene.shift_px) != (before.panel_seed, before.shift_px):
             env.close()
-            env, observation = build_env(scene, seed=int(env_seq.spawn(1)[0].generate_state(1)[0]))
+            env, observation = build_env(scene, seed=int(env_seq.spawn(1)[0].generate_state(1)[0]),
+                                         contacts=config.contacts)
             if eval_env is not None:
                 eval_env.close()
-                eval_env, _ = build_env(scene, seed=int(env_seq.spawn(1)[0].generate_state(1)[0]))
+                eval_env, _ = build_env(scene, seed=int(env_seq.spawn(1)[0].generate_state(1)[0]),
+                                        contacts=config.contacts)
             truth = env_truth(env)
             reachable = None if truth is None else np.flatnonzero(np.asarray(truth.reachable, bool))
         elif scene.light_level != before.light_level:
