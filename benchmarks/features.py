@@ -8,7 +8,7 @@ Usage::
 Prints, for each thread count, the best and median frames/s over ``--rounds`` rounds of
 ``--frames`` frames (the output buffer reused, as a camera loop would), the spread, the CPU time
 per frame (all threads, including time spent spinning at barriers), and the ratio to the plain
-reference of ``tests/test_vision_reference.py`` (float64, numpy/scipy, one thread) timed in the
+reference of ``tests/vision/test_reference.py`` (float64, numpy/scipy, one thread) timed in the
 same process. Also prints the load average, since on a shared machine the timings are only as
 good as the idle cores: compare runs taken at similar load, and take the best round as the estimate
 of what the code can do. On a loaded machine, OpenMP's spinning barriers make 2 threads slower
@@ -30,7 +30,7 @@ import numpy as np
 
 from thomas.vision.features import N_FEATURES, patch_features, patch_grid_shape
 
-REFERENCE_PATH = Path(__file__).resolve().parents[1] / "tests" / "test_vision_reference.py"
+REFERENCE_PATH = Path(__file__).resolve().parents[1] / "tests" / "vision" / "test_reference.py"
 TARGET_FPS = 150.0
 """The issue's target at 640×480 on 2 cores."""
 
@@ -38,7 +38,7 @@ TARGET_FPS = 150.0
 def load_reference():
     """The plain reference implementation, imported from the tests by path."""
     sys.path.insert(0, str(REFERENCE_PATH.parent))
-    spec = importlib.util.spec_from_file_location("test_vision_reference", REFERENCE_PATH)
+    spec = importlib.util.spec_from_file_location("test_reference", REFERENCE_PATH)
     module = importlib.util.module_from_spec(spec)
     spec.loader.exec_module(module)
     return module.reference_patch_features

@@ -43,9 +43,9 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parents[1]
 #: Test files of each package (globs relative to the repository root).
 PACKAGE_TESTS = {
-    "information": ["tests/test_information_*.py"],
-    "exploration": ["tests/test_exploration.py"],
-    "selfdetect": ["tests/test_selfdetect*.py"],
+    "information": ["tests/information/test_*.py"],
+    "exploration": ["tests/exploration/test_strategies.py"],
+    "selfdetect": ["tests/selfdetect/test_*.py", "tests/cli/test_selfdetect.py"],
 }
 #: Timeout of one mutant's test run: this many times the unmutated run, plus TIMEOUT_SLACK_S.
 TIMEOUT_FACTOR = 3.0

@@ -159,7 +159,7 @@ MAX_RELAXATION = 0.3
 MAX_DYNAMIC_SD = 0.2
 """Largest state noise of the stochastic fold. Inside this box (``beta <= MAX_SPLITTING``, step
 ``<= MAX_RELAXATION``) the explicit Euler dynamics stay finite (checked by property test in
-``tests/test_contract_params.py``); a larger step on a wider fold overshoots and diverges."""
+``tests/contract/test_params.py``); a larger step on a wider fold overshoots and diverges."""
 MIN_FOLD_STEPS = 10
 """Shortest stochastic fold (its onset is read off a 5-step moving average)."""
 _POSITIVE = Real(0.0, None, closed="neither")

@@ -12,7 +12,7 @@ Runs of two strategies on the same seed (same panel, same novel panels) are pair
   (exact enumeration of all :math:`2^n` when that is at most ``n_resamples``).
 
 Seeds where either value is NaN are dropped (and counted). Calibration and power are checked on
-generated data in ``tests/test_analysis_paired.py``.
+generated data in ``tests/analysis/test_paired.py``.
 """
 
 from __future__ import annotations

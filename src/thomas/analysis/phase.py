@@ -10,7 +10,7 @@ exponential learning curve, because its mean changes. The detector therefore com
    curves and would otherwise inflate the evidence for any extra structure), by global variable
    projection over a grid of shapes and AR coefficients (:mod:`thomas.analysis.ar1_projection`),
    vectorised over runs. For success-rate data the Gaussian likelihood is a quasi-likelihood; its
-   calibration on binomial noise is checked by simulation (``tests/test_phase_calibration.py``,
+   calibration on binomial noise is checked by simulation (``tests/analysis/test_phase_calibration.py``,
    ``benchmarks/phase.py``).
 2. The evidence is ``delta_bic = BIC(best smooth) - BIC(logistic)``. A run has a **transition** when
    (a) ``delta_bic > bic_margin`` -- a margin chosen by simulation so that smooth curves of every

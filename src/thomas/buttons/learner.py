@@ -54,7 +54,7 @@ APPEARANCE_FEATURES = slice(0, 17)
 APPEARANCE_CHANGE_THRESHOLD = 1.0
 """A remembered patch whose appearance now differs by more than this
 (:func:`thomas.learning.memory.appearance_distance`, log-energy RMS) is no longer trusted:
-its memory is cleared. Measured in ``tests/test_buttons_changes.py``: 0 for the same patch of a
+its memory is cleared. Measured in ``tests/buttons/test_changes.py``: 0 for the same patch of a
 re-rendered panel; above it for the patches of live caps once the panel moves by 20 px."""
 DARK_PIXEL_LEVEL = 8
 """A patch whose brightest pixel value (0..255, any channel) is at most this shows nothing: its

@@ -15,7 +15,7 @@ online standardisation, small once a few dozen presses have been seen.
 With ``log_energy=True`` (default) each feature x is first mapped to sign(x) log1p(|x|): the
 energies are sums of squares, roughly log-normal across patches, and a logistic regression on raw
 standardised energies is dominated by a few heavy-tailed patches (on a synthetic log-normal
-problem, see ``tests/test_visual_model.py``, 60 online batches of 10 reach 0.69 test accuracy
+problem, see ``tests/learning/test_visual_model.py``, 60 online batches of 10 reach 0.69 test accuracy
 on raw features and 0.81 on log-energies). The map is odd and monotone, so it is defined for any real input.
 """
 

@@ -17,7 +17,7 @@ import pytest
 
 import thomas
 
-ROOT = Path(__file__).resolve().parents[1]
+ROOT = Path(__file__).resolve().parents[2]
 #: Optional extras: an import that needs one of these is skipped where it is not installed.
 EXTRAS = ("mujoco", "gymnasium", "mcap", "mcap_ros2", "rosbags", "ray")
 #: The short imports the project promises (issue 12, item 4).

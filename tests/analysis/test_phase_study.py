@@ -88,7 +88,7 @@ def test_phase_study_says_how_many_rows_it_left_out(tmp_path):
 
 
 def test_phase_study_refuses_a_run_without_any_value(tmp_path):
-    from cli_contract import error_line
+    from tests.cli_contract import error_line
 
     path = _one_run_sweep(tmp_path, np.full(50, np.nan))
     out = tmp_path / "study"

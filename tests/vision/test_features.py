@@ -12,7 +12,7 @@ import numba
 import numpy as np
 import pytest
 from scipy import ndimage
-from test_vision_reference import (
+from tests.vision.test_reference import (
     FILTERS_PATH,
     SPEC_IMAGES,
     assert_matches_spec_tolerance,

@@ -220,7 +220,7 @@ def test_decision_invariant_under_affine_changes_of_value_and_time(scale, shift,
 
 
 def test_phase_detector_stores_its_arguments_and_detects_what_it_fits():
-    # the estimator protocol itself: tests/test_estimator_battery.py
+    # the estimator protocol itself: tests/contract/test_estimator_battery.py
     curves, _ = curve_collection("logistic_jump", 2, n_steps=80, seed=0, width=2)
     detector = PhaseDetector(smooth_models=["linear", "exponential"], n_bootstrap=9, seed=3,
                              n_onsets=30, n_widths=6).fit(curves)

@@ -29,7 +29,7 @@ from hypothesis import HealthCheck, assume, given, settings
 from hypothesis import strategies as st
 from typer.testing import CliRunner
 
-from cli_contract import error_line
+from tests.cli_contract import error_line
 from thomas.analysis.curves import MAX_MAGNITUDE
 from thomas.analysis.generators import (
     CURVE_GENERATORS,

@@ -11,7 +11,7 @@ from typer.testing import CliRunner
 
 from thomas.cli import app
 
-from test_perturbation import _built_move, _built_sweep  # noqa: E402  (tests/ is on sys.path)
+from tests.experiments.test_perturbation import _built_move, _built_sweep  # noqa: E402
 
 
 def _write_tables(folder):

@@ -3,7 +3,7 @@
 The reference follows ``tests/data/spec/features.md`` step by step, in float64, with
 ``scipy.ndimage.correlate`` for the filters and Python loops for the patch bookkeeping. It is slow
 (about a second per 640×480 frame) and meant to be read: the fast implementation in
-:mod:`thomas.vision.features` is tested against it (``test_vision_features.py``) and the benchmark
+:mod:`thomas.vision.features` is tested against it (``tests/vision/test_features.py``) and the benchmark
 (``benchmarks/features.py``) times it as the baseline.
 
 The reference takes its kernels from the spec's ``filters.json`` when the shared spec folder is
@@ -26,7 +26,7 @@ SCALES = (3, 9)
 """Downscaling factors of the two coarse scales."""
 WINDOW_BEFORE, WINDOW_AFTER = 5, 4
 """A coarse window covers rows/columns cy - 5 .. cy + 4 around the coarse centre."""
-SPEC_DIR = Path(__file__).resolve().parent / "data" / "spec"
+SPEC_DIR = Path(__file__).resolve().parents[1] / "data" / "spec"
 """The project's feature spec (definition, filter masks, golden values), kept with the tests."""
 GOLDEN_PATH = SPEC_DIR / "golden_features.json"
 FILTERS_PATH = GOLDEN_PATH.with_name("filters.json")

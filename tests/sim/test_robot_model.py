@@ -5,7 +5,7 @@ import pandas as pd
 import pytest
 from typer.testing import CliRunner
 
-from cli_contract import error_line
+from tests.cli_contract import error_line
 from thomas.cli import app
 from thomas.errors import InputError
 

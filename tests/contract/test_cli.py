@@ -12,7 +12,7 @@ import sys
 import pytest
 from typer.testing import CliRunner
 
-from cli_contract import error_line
+from tests.cli_contract import error_line
 from thomas.cli import app
 from thomas.errors import EXIT_BAD_INPUT, EXIT_MISSING_EXTRA, EXTRAS
 

@@ -17,7 +17,7 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 from typer.testing import CliRunner
 
-from cli_contract import error_line
+from tests.cli_contract import error_line
 from thomas.cli import app
 from thomas.errors import EXIT_BAD_INPUT, InputError
 from thomas.io.tables import read_commands, read_tracks

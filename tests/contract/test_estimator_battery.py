@@ -21,7 +21,7 @@ from sklearn.base import is_classifier, is_regressor
 from sklearn.datasets import make_classification, make_regression
 from sklearn.utils.estimator_checks import parametrize_with_checks
 
-from estimator_checks import (
+from tests.estimator_checks import (
     check_correction,
     check_detector_protocol,
     check_entropy_estimator,
@@ -272,7 +272,7 @@ def test_correction_protocol(name):
 def test_the_oracle_of_plugin_entropy_is_scipy():
     from scipy.stats import entropy as scipy_entropy
 
-    from estimator_checks import count_rows
+    from tests.estimator_checks import count_rows
     from thomas.information.entropy import entropy
 
     counts = count_rows()

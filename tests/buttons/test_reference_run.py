@@ -17,7 +17,7 @@ import pytest
 
 pytest.importorskip("mujoco")
 
-REFERENCE = Path(__file__).parent / "data" / "buttons_reference_seed0.csv"
+REFERENCE = Path(__file__).resolve().parents[1] / "data" / "buttons_reference_seed0.csv"
 
 
 def test_default_run_repeats_the_reference_pushes():

@@ -238,7 +238,7 @@ def test_seed_ranges(text, seeds):
 def test_bad_family_options_are_exit_2_before_any_work(tmp_path, arguments, message):
     from typer.testing import CliRunner
 
-    from cli_contract import error_line
+    from tests.cli_contract import error_line
     from thomas.cli import app
     from thomas.errors import EXIT_BAD_INPUT
 
