@@ -7,7 +7,7 @@ doorbell env, then times ``patch_truth`` (rays through every patch centre, one s
 finger-pad press per reachable patch) with an empty cache, and the same call again (cached).
 The baseline, measured in the same process on the same envs, is one push of the robot's arm
 (``env.step`` with a full-depth behaviour): the truth of a panel is reported in seconds and in
-arm pushes.  It also prints how many patches are reachable (the seed's S), live and look-alike.
+arm pushes.  It also prints how many patches are reachable (the proposal's S), live and look-alike.
 """
 
 from __future__ import annotations

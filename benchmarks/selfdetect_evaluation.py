@@ -2,7 +2,7 @@
 
 Methods: the gap-permutation test (no law; also finds the joints), MI + circular shift, the sequential schedule-redraw test (the world's own schedule law,
 uniform gaps; it also finds which joints move each marker, scored against :data:`JOINT_TRUTH`), G-test, the
-seed's p* bound (all four with BH across features, alpha = 0.05; circular shift also with Holm's
+proposal's p* bound (all four with BH across features, alpha = 0.05; circular shift also with Holm's
 family-wise correction), and Stoytchev's
 efferent-afferent delay classifier. Ground truth comes from the world (``self`` / ``other`` /
 ``static``). Time to decision = the stream look (10 s x 1.5^k, Bonferroni split) at which a

@@ -2,7 +2,7 @@
 
 Three capabilities, one subpackage each, on a shared information core:
 
-- :mod:`thomas.information` -- entropy and mutual-information estimators, the seed's
+- :mod:`thomas.information` -- entropy and mutual-information estimators, the proposal's
   bias/concentration bounds and significance tests valid on autocorrelated frame data.
 - :mod:`thomas.selfdetect` -- which tracked features are *self*: I(M;D) > 0.
 - :mod:`thomas.buttons` -- learning to detect and press doorbell buttons by uncertainty-driven

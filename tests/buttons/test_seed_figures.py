@@ -1,4 +1,4 @@
-"""Figs. 7 and 8a of the seed: what they draw, checked on small known inputs."""
+"""Figs. 7 and 8a of the proposal: what they draw, checked on small known inputs."""
 
 import numpy as np
 import pandas as pd

@@ -1,4 +1,4 @@
-"""The seed's Appendix: each result checked exactly (enumeration) or by simulation with fixed seeds."""
+"""The proposal's Appendix: each result checked exactly (enumeration) or by simulation with fixed seeds."""
 
 from __future__ import annotations
 

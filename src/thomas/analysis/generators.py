@@ -52,7 +52,7 @@ DEFAULT_LOW, DEFAULT_HIGH = 0.1, 0.9
 DEFAULT_NOISE_SD = 0.05
 DEFAULT_AR1_PHI = 0.6
 DEFAULT_TRIALS = 25
-"""Trials per step of binomial noise (the seed's 25 evaluation pushes per point)."""
+"""Trials per step of binomial noise (the proposal's 25 evaluation pushes per point)."""
 
 
 @dataclass(frozen=True)

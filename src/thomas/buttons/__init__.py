@@ -1,4 +1,4 @@
-"""Learning to detect and press doorbell buttons: the seed's 10-step loop, and its evaluation.
+"""Learning to detect and press doorbell buttons: the proposal's 10-step loop, and its evaluation.
 
 Modules: :mod:`~thomas.buttons.config` (:class:`ButtonsConfig`, the env), :mod:`~thomas.buttons.learner`
 (:class:`ButtonLearner`), :mod:`~thomas.buttons.loop` (:func:`run_buttons`), :mod:`~thomas.buttons.evaluation`
@@ -12,7 +12,7 @@ loops over pushes):
 1. draw K random candidate behaviours b uniformly from the env's action box;
 2. the forward model (:class:`~thomas.learning.lwpr.LWPR`) predicts the fingertip's image position
    x(b) at the press, with its predictive standard deviation;
-3. ``landing="point"`` (the seed): each prediction inside the image is mapped to its 10x10 patch;
+3. ``landing="point"`` (the proposal): each prediction inside the image is mapped to its 10x10 patch;
    the distinct patches form S (several behaviours on one patch: the one with the smallest
    predicted std represents it). ``landing="distribution"`` (default): each behaviour's predictive
    Gaussian is integrated over the patch grid, Pr(q | b) (:mod:`thomas.exploration.landing`), and
@@ -38,10 +38,10 @@ predict where a behaviour lands, and the push is a uniformly random candidate (l
 **Push depth.** The doorbell env's behaviour is ``b = (waist, lift, reach, depth)``
 (:mod:`thomas.sim.push`). Whether a press on a cap rings depends on depth as much as on place:
 measured on panel 0 (200 random pushes, 46 on caps), caps rang in 0/11 pushes with depth in
-[-1, -0.5), 3/10 in [-0.5, 0), 8/11 in [0, 0.5) and 13/14 in [0.5, 1]. The seed's memory and
+[-1, -0.5), 3/10 in [-0.5, 0), 8/11 in [0, 0.5) and 13/14 in [0.5, 1]. The proposal's memory and
 visual model are about *where* to press; with random depths a patch's outcome is a coin flip and
 no strategy can exploit above ~50 %. By default (``push_depth=1.0``) every candidate therefore
-pushes as deep as the guarded move allows -- the seed's robot pushed until contact -- and the
+pushes as deep as the guarded move allows -- the proposal's robot pushed until contact -- and the
 forward model learns the 3-D map (waist, lift, reach) -> image position. ``push_depth=None``
 draws the depth at random with the rest (the full action box).
 A push whose fingertip was not seen at the press updates nothing but the log.

@@ -32,9 +32,9 @@ __all__ = [
 ENV_ID = "thomas/DoorbellPanel-v0"
 """Gymnasium id of the doorbell-panel environment."""
 DEFAULT_CHECKPOINTS = (25, 50, 100, 150, 200)
-"""Training-push counts at which exploitation is evaluated (seed, Fig. 6)."""
+"""Training-push counts at which exploitation is evaluated (the proposal's Fig. 6)."""
 DEFAULT_N_EVAL_PUSHES = 25
-"""Exploitation pushes per checkpoint (seed, Fig. 6)."""
+"""Exploitation pushes per checkpoint (the proposal's Fig. 6)."""
 DEFAULT_N_CANDIDATES = 200
 """K, candidate behaviours drawn per push."""
 DEFAULT_NOVEL_PANEL_SEEDS = (1001, 1002, 1003, 1004, 1005)
@@ -96,11 +96,11 @@ class ButtonsConfig:
         Fixed value of the behaviour's depth component (in the action box), or None to draw it at
         random with the other components (module docstring).
     landing : {"point", "distribution"}
-        How decisions use the forward model: the patch of the predicted mean (the seed's point
+        How decisions use the forward model: the patch of the predicted mean (the proposal's point
         mapping) or the landing distribution Pr(q | b) (:mod:`thomas.exploration.landing`).
     exploit_criterion : {"seed", "ring"}
         Exploitation criterion (evaluation policy, and after the switch of
-        ``uncertainty_then_exploit``): the seed's score or the expected probability of ringing.
+        ``uncertainty_then_exploit``): the proposal's score or the expected probability of ringing.
     switch_threshold_bits : float
         ``uncertainty_then_exploit``: switch once the best expected reduction of H(M|V) (bits,
         scaled by |S|) stays below this (>= 0).
@@ -119,7 +119,7 @@ class ButtonsConfig:
         the level finger's tip, or also its pad, side and knuckle (a tilted approach).
     labels : {"press", "audio-density"}
         Where the visual model's labels come from (:mod:`thomas.buttons.labels`): press outcomes
-        (the seed) or the thresholded density of auditory events along the fingertip's track (the
+        (the proposal) or the thresholded density of auditory events along the fingertip's track (the
         prior work).
     """
 

@@ -2,7 +2,7 @@
 
 The ground truth of a doorbell env is its physics (:func:`thomas.buttons.truth.patch_truth`: a
 patch is *live* when a full-depth press at its centre rings, *look-alike* when it is on a dead
-button or decoration, *reachable* when it is on the panel and a push can land there -- the seed's
+button or decoration, *reachable* when it is on the panel and a push can land there -- the proposal's
 S). :func:`detection_measures` scores the visual model over S only (:mod:`thomas.buttons.measures`).
 The AUCs of the earlier protocol (:func:`detection_auc` against the cap-pixel labels of
 :func:`patch_labels`, over the whole image, the board, within buttons) are kept beside them.

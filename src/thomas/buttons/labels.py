@@ -1,10 +1,10 @@
-"""Where the visual model's labels come from: press outcomes (the seed) or auditory-event density
+"""Where the visual model's labels come from: press outcomes (the proposal) or auditory-event density
 (the prior work).
 
 Two ways of saying which image patches are buttons, each a :class:`LabelSource` picked by name
 (:func:`make_label_source`, :data:`LABEL_SOURCES`; ``ButtonsConfig.labels`` / ``--labels``):
 
-* ``"press"`` (default, the seed's Fig. 8b): a pressed patch is labelled buzzer iff its presses
+* ``"press"`` (default, the proposal's Fig. 8b): a pressed patch is labelled buzzer iff its presses
   rang more often than not (:meth:`thomas.learning.memory.VisuospatialMemory.labels`); unpressed
   patches carry no label.  A push changes the count of one patch.
 * ``"audio-density"`` (the prior work, Fig. 8a): every detected auditory event leaves the
@@ -20,7 +20,7 @@ Two ways of saying which image patches are buttons, each a :class:`LabelSource` 
   points, the kernel cut at :data:`KERNEL_RADIUS_SIGMAS` sigma).  A patch is labelled buzzer
   where ``D(p) >= threshold_s``; the patches the fingertip pressed with a lower density are
   labelled silent.  A push with an event changes the density of every patch within the kernel's
-  reach -- the seed's first objection -- and the density counts how long it buzzed there, not
+  reach -- the proposal's first objection -- and the density counts how long it buzzed there, not
   how often pressing there rang -- its second.
 
 The labels are read through one interface: :meth:`LabelSource.update` after each push,
@@ -44,7 +44,7 @@ __all__ = ["LabelSource", "PressLabels", "AudioDensityLabels", "EventCloud", "ma
            "KERNEL_RADIUS_SIGMAS"]
 
 DEFAULT_LABELS = "press"
-"""The default label source (the seed's)."""
+"""The default label source (the proposal's)."""
 DEFAULT_BANDWIDTH_PX = 3.0
 """Std (pixels) of the audio-density kernel. With :data:`DEFAULT_THRESHOLD_S`, the pair of
 {3, 5, 10, 20} px x {0.005, ..., 0.16} s with the best F1 of the buzzer labels against the physics
@@ -80,7 +80,7 @@ class LabelSource(ABC):
 
 
 class PressLabels(LabelSource):
-    """The seed's labels: press outcomes counted per patch by the robot's memory."""
+    """The proposal's labels: press outcomes counted per patch by the robot's memory."""
 
     name = "press"
 

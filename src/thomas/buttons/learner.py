@@ -256,12 +256,12 @@ class ButtonLearner:
         An unpressed patch has a uniform memory, so after k pressed patches of n this stays
         above about 1 - (k / n)(1 - mean H(M | p)): it measures how much of the image has been
         pressed (coverage) more than what was learned. :meth:`information_bits` over the
-        reachable patches S is the measure of the seed's uncertainty."""
+        reachable patches S is the measure of the proposal's uncertainty."""
         buzzer = self.visual_buzzer_probability()
         return conditional_entropy(np.column_stack([1.0 - buzzer, buzzer]), self.memory.probability())
 
     def information_bits(self, patches=None) -> dict[str, float]:
-        """H(M), H(M | V) and I(M; V) in bits of the seed's mixture over ``patches`` (all if None).
+        """H(M), H(M | V) and I(M; V) in bits of the proposal's mixture over ``patches`` (all if None).
 
         Parameters
         ----------

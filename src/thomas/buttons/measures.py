@@ -1,6 +1,6 @@
 """Measures of what a button learner knows, as pure functions of arrays.
 
-Every detection measure is taken over the patches the robot can reach (the seed's S, the
+Every detection measure is taken over the patches the robot can reach (the proposal's S, the
 ``reachable`` patches of :class:`thomas.buttons.truth.PatchTruth`), never over the walls and
 floor around the panel, where no push lands and whatever the visual model says is not learned.
 
@@ -15,7 +15,7 @@ patch's centre rings):
 * :func:`log_loss_bits` and :func:`brier_score` -- calibration as well as ranking.
 
 Internal (no ground truth): :func:`surprise_bits` of each push before it is learned from, and
-:func:`entropy_parts` -- H(M), H(M | V) and I(M; V) of the seed's mixture over a patch set.
+:func:`entropy_parts` -- H(M), H(M | V) and I(M; V) of the proposal's mixture over a patch set.
 
 Learning curves: :func:`area_under_curve` (normalised by the push range, so in the curve's own
 units) and :func:`pushes_to_threshold` (None = censored: the run never got there).
@@ -156,7 +156,7 @@ def surprise_bits(p_positive, outcome_positive) -> np.ndarray:
 
 
 def entropy_parts(visual_proba, memory_proba) -> dict[str, float]:
-    """H(M), H(M | V) and I(M; V) in bits of the seed's mixture over a patch set.
+    """H(M), H(M | V) and I(M; V) in bits of the proposal's mixture over a patch set.
 
     With n patches, v[p, a] = Pr(V = a | p) and m[p, o] = Pr(M = o | p), the joint is
     J[a, o] = (1/n) sum_p v[p, a] m[p, o]; H(M) is the entropy of its column sums, H(M|V) =

@@ -6,7 +6,7 @@ full-depth press at the patch centre ring?  For a doorbell env, :func:`patch_tru
 1. casts the eye camera's ray through the centre of every 10 x 10 patch (arm parked) and takes
    the first surface it hits;
 2. keeps the patches whose hit lies on the panel (board, buttons, look-alikes; never walls or
-   floor) *and* on a push line of the behaviour box: the seed's S, :attr:`PatchTruth.reachable`.
+   floor) *and* on a push line of the behaviour box: the proposal's S, :attr:`PatchTruth.reachable`.
    A point at world (x, y, z) is on the push line of waist angle ``atan2(y, x)`` at height
    ``z``; it is reachable when that line's behaviour (reach component at the centre of its
    range, as :meth:`thomas.sim.push.PushController.behaviour_for_point` aims) lies inside
@@ -70,7 +70,7 @@ class PatchTruth:
         The patch centre is on a look-alike: a dead button, name plate, speaker grille, screw,
         LED or sticker.
     reachable : ndarray of bool, shape (R * C,)
-        The patch centre is on the panel and on a push line of the behaviour box (the seed's S).
+        The patch centre is on the panel and on a push line of the behaviour box (the proposal's S).
     point_m : ndarray of float, shape (R * C, 3)
         World point the patch centre's ray hits (m); NaN where it hits nothing.
     grid_shape : (int, int)

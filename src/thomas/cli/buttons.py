@@ -36,8 +36,9 @@ def buttons(
                                       help="Draw the push depth at random instead of pushing fully."),
     landing: str = typer.Option("distribution", "--landing",
                                 help="point: the patch of the predicted press; distribution: Pr(q | b)."),
-    exploit_criterion: str = typer.Option("seed", "--exploit-criterion",
-                                          help="Exploitation criterion: seed or ring (expected Pr(ring))."),
+    exploit_criterion: str = typer.Option(
+        "seed", "--exploit-criterion",
+        help="Exploitation criterion: seed (the proposal's) or ring (expected Pr(ring))."),
     switch_threshold: float = typer.Option(
         None, "--switch-threshold",
         help="uncertainty_then_exploit: switch below this expected H(M|V) reduction (bits x |S|, >= 0)."),

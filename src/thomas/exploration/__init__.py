@@ -1,7 +1,7 @@
 """Exploration strategies: which candidate patch to press next.
 
-Registered names (see :func:`make_strategy`): ``uncertainty_reduction`` (the seed's
-argmin E[H(M|V,p)]), ``exploitation`` (the seed's criterion), ``random``, ``uncertainty_sampling``
+Registered names (see :func:`make_strategy`): ``uncertainty_reduction`` (the proposal's
+argmin E[H(M|V,p)]), ``exploitation`` (the proposal's criterion), ``random``, ``uncertainty_sampling``
 (Lewis & Gale 1994), ``uncertainty_then_exploit`` (uncertainty reduction until its own expected
 reduction stays small, then exploitation); bandit and intrinsic-motivation baselines:
 ``thompson_sampling`` (Thompson 1933) and ``bayes_ucb`` (Kaufmann et al. 2012) on per-patch Beta

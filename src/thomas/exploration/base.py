@@ -16,7 +16,7 @@ where the robot explores, not a neutral rule.
 Pr(q | b) over S for each of K candidate behaviours, a ranking strategy scores *behaviours* by the
 expected patch score, sum_q Pr(q|b) score(q) + Pr(outside|b) outside_score
 (:meth:`ExplorationStrategy.behaviour_scores`), instead of scoring the
-patch of each behaviour's predicted mean (``landing=None``, the seed's point mapping).
+patch of each behaviour's predicted mean (``landing=None``, the proposal's point mapping).
 """
 
 from __future__ import annotations

@@ -46,7 +46,7 @@ __all__ = [
 ]
 
 LANDING_MODES = ("point", "distribution")
-"""``point``: the seed's mapping (the patch of the predicted mean); ``distribution``: Pr(q | b)."""
+"""``point``: the proposal's mapping (the patch of the predicted mean); ``distribution``: Pr(q | b)."""
 DEFAULT_MAX_PATCHES = 25
 """Most patches kept per behaviour (5 x 5: a std of about half a patch is covered to ~99 %)."""
 AXIS_MASS = 0.999

@@ -1,7 +1,7 @@
 r"""Uncertainty reduction: press where the expected H(M | V) after the press is smallest.
 
 For a candidate set S (n = |S| patches) with visual-model predictions v[p, a] = Pr(V = a | p) and
-memory distributions m[p, o] = Pr(M = o | p) (additively smoothed counts), the seed defines
+memory distributions m[p, o] = Pr(M = o | p) (additively smoothed counts), the proposal defines
 
 .. math::
 
@@ -36,7 +36,7 @@ rounding ~1e-16 per operation, accumulated over n terms) cannot resolve that rel
 *change* is computed directly, in float64, and its relative error is ~1e-15 of a ~1e-8 quantity.
 
 **Landing-aware.** When behaviour b lands in patch q with probability Pr(q | b)
-(:mod:`thomas.exploration.landing`), the seed's expectation runs over where it lands too:
+(:mod:`thomas.exploration.landing`), the proposal's expectation runs over where it lands too:
 
 .. math::
 
@@ -90,7 +90,7 @@ def _as_inputs(visual_proba, counts, smoothing):
 
 
 def conditional_entropy(visual_proba, memory_proba, *, base: float = 2.0) -> float:
-    """H(M | V) of the seed's mixture over the candidate set S.
+    """H(M | V) of the proposal's mixture over the candidate set S.
 
     Parameters
     ----------
@@ -254,7 +254,7 @@ def expected_entropy_landing_naive(visual_proba, counts, smoothing: float, landi
 
 @register_strategy
 class UncertaintyReduction(ExplorationStrategy):
-    """argmin_p E[H(M | V, p)] (the seed's exploration criterion), evaluated in O(|S|).
+    """argmin_p E[H(M | V, p)] (the proposal's exploration criterion), evaluated in O(|S|).
 
     Parameters
     ----------

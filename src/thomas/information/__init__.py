@@ -1,4 +1,4 @@
-"""Information theory for thomas: entropy and mutual information estimators, the seed's bounds,
+"""Information theory for thomas: entropy and mutual information estimators, the proposal's bounds,
 and significance tests that stay valid on autocorrelated robot data. Knows nothing about robots.
 
 The common entry points are re-exported here::
@@ -20,7 +20,7 @@ mutual_information
 conditional
     :func:`conditional_mutual_information`, :func:`transfer_entropy` and its tests.
 bounds
-    Bias bounds, concentration, the p-value bound p* and its inverses (the seed's Appendix).
+    Bias bounds, concentration, the p-value bound p* and its inverses (the proposal's Appendix).
 significance
     G-test, iid permutation, circular shift (masked, many features at once), schedule redraw
     (also for a stream), multiple-testing corrections (Benjamini–Hochberg, Holm, ...).
@@ -82,7 +82,7 @@ __all__ = [
     "transfer_entropy",
     "transfer_entropy_test",
     "TransferEntropyResult",
-    # bounds (the seed's Appendix)
+    # bounds (the proposal's Appendix)
     "concentration_tail",
     "mi_bias_bound",
     "min_certifiable_mi",

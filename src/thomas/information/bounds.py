@@ -1,10 +1,10 @@
-"""The seed's Appendix: bias and concentration of plug-in entropy and MI, and the p-value bound p*.
+"""The proposal's Appendix: bias and concentration of plug-in entropy and MI, and the p-value bound p*.
 
 Notation: ``N`` iid samples from a distribution ``p`` on ``m`` categories (the support size, or an
 upper bound on it); ``p̂`` the empirical distribution; ``Ĥ = H(p̂)`` the plug-in entropy;
 ``Î = Ĥ(X) + Ĥ(Y) - Ĥ(X,Y)`` the plug-in MI of ``N`` iid pairs on ``k_x × k_y`` categories.
 
-The results are numbered as in the seed document (whose text is not in this repository; they are
+The results are numbered as in the proposal (whose text is not in this repository; they are
 reconstructed here from the cited literature, with proofs sketched in the docstrings and in
 ``docs/information.md``):
 
@@ -322,7 +322,7 @@ def concentration_tail(n, epsilon, base: float = 2.0, statistic: str = "entropy"
     [Paninski2003]_, with ``c`` the bounded difference: ``c_N``
     (:func:`entropy_difference_bound`) for ``Ĥ`` and ``2 c_N`` (:func:`mi_difference_bound`)
     for ``Î``. Since ``c_N ≈ (log N + 1)/N`` the exponent is ``≈ -2 N ε² / (log N + 1)²``; the
-    seed's ``-2 N ε² / (log N)²`` is its large-N form (see :func:`entropy_difference_bound`).
+    proposal's ``-2 N ε² / (log N)²`` is its large-N form (see :func:`entropy_difference_bound`).
     Distribution-free (any ``p``, any number of bins), iid samples.
 
     Parameters

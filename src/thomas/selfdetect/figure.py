@@ -1,4 +1,4 @@
-"""The seed's Fig. 4c: evidence for "self" over time, one line per feature."""
+"""The proposal's Fig. 4c: evidence for "self" over time, one line per feature."""
 
 from __future__ import annotations
 

@@ -6,7 +6,7 @@ A behaviour is ``b = (waist, lift, reach, depth)`` in ``[-1, 1]^4``:
   ``q = q_centre + A b[:3]`` of (waist, shoulder, elbow) whose columns are joint-space
   synergies (waist alone; shoulder+elbow moving the level finger up; shoulder+elbow moving
   it out).  The wrist pitch keeps the finger level, the wrist roll stays at 0.  The box
-  is the "small region in front of the panel" where the seed's robot pressed buttons.
+  is the "small region in front of the panel" where the proposal's robot pressed buttons.
 * ``depth`` sets how far (m) the finger then advances along its own axis,
   :data:`DEPTH_RANGE_M`.
 

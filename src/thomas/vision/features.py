@@ -1,4 +1,4 @@
-"""The 459-dim patch feature of Saxena et al. (2008), as the seed's doorbell-button model sees it.
+"""The 459-dim patch feature of Saxena et al. (2008), as the proposal's doorbell-button model sees it.
 
 Every non-overlapping 10×10-pixel patch of an RGB image is described by the energies (sums of
 squared responses) of the 17 filters of :mod:`thomas.vision.filters`, over the patch itself, over
