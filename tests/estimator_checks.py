@@ -57,13 +57,29 @@ import thomas
 # ----------------------------------------------------------------------------- discovery
 
 
+def _missing_extra(error: ImportError) -> bool:
+    """Whether ``error`` comes from an optional dependency (an extra of ``pyproject.toml``) that is
+    not installed, as opposed to a defect of the package."""
+    cause = error.__cause__ if isinstance(error.__cause__, ImportError) else error
+    return getattr(cause, "name", None) in _EXTRA_MODULES or "extra" in str(error)
+
+
+#: Top-level modules of the optional extras (sim, io, video, ray).
+_EXTRA_MODULES = {"mujoco", "gymnasium", "mcap", "mcap_ros2", "rosbags", "imageio", "imageio_ffmpeg", "ray"}
+
+
 def exported_classes() -> list[type]:
     """Every class in a subpackage's ``__all__``, once, sorted by module and name."""
     found: dict[str, type] = {}
     for module in pkgutil.iter_modules(thomas.__path__):
         if not module.ispkg:
             continue
-        package = importlib.import_module(f"thomas.{module.name}")
+        try:
+            package = importlib.import_module(f"thomas.{module.name}")
+        except ImportError as error:
+            if _missing_extra(error):
+                continue  # a subpackage of an extra that is not installed (the core-only suite)
+            raise
         for name in getattr(package, "__all__", ()):
             value = getattr(package, name)
             if inspect.isclass(value):
