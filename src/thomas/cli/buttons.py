@@ -6,7 +6,8 @@ from __future__ import annotations
 import typer
 
 from thomas.cli import app, console, err_console, reports_input_errors
-from thomas.cli.options import _check_number, _check_output_file, _check_output_folder, _check_seed
+from thomas.cli.options import (STRATEGY_HELP, _check_number, _check_output_file, _check_output_folder,
+                                _check_seed, json_option, out_file, out_folder, registered_spelling, seed_option)
 from thomas.cli.tables import print_table
 from thomas.errors import InputError, require_extra
 from thomas.params import BUDGET, Integer, check
@@ -20,10 +21,10 @@ MAX_PUSHES = BUDGET.pushes
 @app.command("buttons")
 @reports_input_errors
 def buttons(
-    strategy: str = typer.Option("uncertainty_reduction", "--strategy", help="Exploration strategy."),
+    strategy: str = typer.Option("uncertainty_reduction", "--strategy", help=STRATEGY_HELP),
     pushes: int = typer.Option(200, "--pushes", help="Training pushes (>= 1)."),
-    seed: int = typer.Option(0, "--seed", help="Seed of the run."),
-    out: str = typer.Option(..., "--out", "-o", help="Folder for Parquet results and figures."),
+    seed: int = seed_option("the run"),
+    out: str = out_folder(holds="Parquet results and figures"),
     panel_seed: int = typer.Option(0, "--panel-seed", help="Training panel."),
     panel_family: str = typer.Option("classic", "--panel-family",
                                      help="Panel family of the training and novel panels: classic or realistic."),
@@ -65,8 +66,7 @@ def buttons(
         "press", "--labels",
         help="Visual-model labels: press (outcomes per pressed patch) or audio-density (the prior work's "
              "thresholded density of auditory events along the fingertip's track)."),
-    as_json: bool = typer.Option(False, "--json", help="Print the evaluation and summary as JSON "
-                                 "instead of a table."),
+    as_json: bool = json_option("the evaluation and summary as JSON instead of a table"),
 ) -> None:
     """Learn to detect and press doorbell buttons (the proposal's Figs. 5-8); writes Parquet + figures."""
     from pathlib import Path
@@ -75,6 +75,7 @@ def buttons(
 
     from thomas.exploration import available_strategies
 
+    strategy = registered_spelling(strategy, available_strategies())
     if strategy not in available_strategies():
         raise InputError(f"--strategy: unknown strategy {strategy!r}; valid: "
                          f"{', '.join(available_strategies())}")
@@ -212,7 +213,7 @@ def buttons(
 @app.command("panels")
 @reports_input_errors
 def panels(
-    out: str = typer.Option(..., "--out", "-o", help="Image file of the gallery (.png, .pdf, ...)."),
+    out: str = out_file(holds="the gallery image (.png, .pdf, ...)"),
     family: str = typer.Option("classic", "--family", help="Panel family: classic or realistic."),
     seeds: str = typer.Option("0-11", "--seeds", help="Panel seeds: a range 0-11, a list 3,5,8, or both."),
     columns: int = typer.Option(4, "--columns", help="Panels per row (1-8)."),

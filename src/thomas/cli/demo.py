@@ -6,7 +6,8 @@ import typer
 from rich.text import Text
 
 from thomas.cli import app, console, err_console, reports_input_errors
-from thomas.cli.options import _check_number, _check_output_folder, _check_seed, _output_folder
+from thomas.cli.options import (STRATEGY_HELP, _check_number, _check_output_folder, _check_seed, _output_folder,
+                                json_option, out_folder, registered_spelling, seed_option)
 from thomas.errors import InputError, require_extra
 from thomas.params import BUDGET, Choice, Integer, check
 
@@ -17,19 +18,18 @@ DEFAULT_DURATION_S = 60.0
 @app.command("demo")
 @reports_input_errors
 def demo(
-    out: str = typer.Option("runs/demo", "--out", "-o", help="Output folder for the report and runs."),
+    out: str = out_folder("runs/demo", holds="the report and runs"),
     duration: float = typer.Option(DEFAULT_DURATION_S, "--duration",
                                    help="Seconds of motor babbling (the self-detection stage), as in "
                                    "`thomas babble`."),
     babbling_s: float = typer.Option(None, "--babbling-s", hidden=True,
                                      help="Old name of --duration."),
     pushes: int = typer.Option(150, "--pushes", help="Training pushes of the button run."),
-    strategy: str = typer.Option("uncertainty_reduction", "--strategy", help="Exploration strategy."),
-    seed: int = typer.Option(0, "--seed", help="Seeds every stage."),
+    strategy: str = typer.Option("uncertainty_reduction", "--strategy", help=STRATEGY_HELP),
+    seed: int = seed_option("every stage"),
     panel_family: str = typer.Option("classic", "--panel-family",
                                      help="Panel family of the button run: classic or realistic."),
-    as_json: bool = typer.Option(False, "--json", help="Print the report's path and the files "
-                                 "written as JSON (no progress bars)."),
+    as_json: bool = json_option("the report's path and the files written as JSON (no progress bars)"),
 ) -> None:
     """Self-detection, button learning and phase analysis in one run; writes OUT/report.md."""
     from thomas.experiments.demo import DemoSettings, run_demo
@@ -43,6 +43,7 @@ def demo(
         duration, duration_option = babbling_s, "--babbling-s"
     _check_number(duration_option, duration, above=0.0, at_most=BUDGET.simulated_s)
     check("--pushes", pushes, Integer(1, BUDGET.pushes))
+    strategy = registered_spelling(strategy, available_strategies())
     check("--strategy", strategy, Choice(available_strategies()))
     _check_seed("--seed", seed)
     from thomas.sim.panel import available_panel_families

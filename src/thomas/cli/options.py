@@ -1,14 +1,76 @@
-"""Option checks shared by the commands: they run first in every command, before any file is
-read or work is done, and raise :class:`thomas.errors.InputError` naming the option."""
+"""The options every command shares, declared once, and the checks shared by the commands.
+
+Option types: :func:`out_folder` and :func:`out_file` (``--out``/``-o``), :func:`seed_option`
+(``--seed``, default 0), :func:`alpha_option` (``--alpha``, default 0.05), :func:`json_option`
+(``--json``). Each gives the flag names, default and help shape once; the command says what the
+option is for. The checks run first in every command, before any file is read or work is done,
+and raise :class:`thomas.errors.InputError` naming the option. :func:`registered_spelling` lets a
+choice from a registry be typed with ``-`` or ``_`` (``gap_permutation``, ``uncertainty-reduction``).
+"""
 
 from __future__ import annotations
 
 import contextlib
 import os
+from collections.abc import Iterable
 from pathlib import Path
+from typing import Any
+
+import typer
 
 from thomas.errors import InputError
 from thomas.params import Real, Seed, check
+
+STRATEGY_HELP = ("Exploration strategy, snake_case as registered in thomas.exploration (random, "
+                 "epsilon_greedy, ...); - is read as _.")
+"""Help of ``--strategy`` (the registry is not imported to show it: it loads the learners)."""
+DEFAULT_ALPHA = 0.05
+"""Default ``--alpha`` of every command that tests."""
+
+
+def out_folder(default: Any = ..., *, holds: str) -> Any:
+    """``--out``/``-o <folder>``: the folder a command writes ``holds`` into (required unless
+    ``default`` is given); check it with :func:`_check_output_folder`."""
+    return typer.Option(default, "--out", "-o", metavar="<folder>", help=f"Folder for {holds}.")
+
+
+def out_file(default: Any = ..., *, holds: str) -> Any:
+    """``--out``/``-o <file>``: the one file a command writes ``holds`` into (required unless
+    ``default`` is given); check it with :func:`_check_output_file`."""
+    return typer.Option(default, "--out", "-o", metavar="<file>", help=f"File for {holds}.")
+
+
+def seed_option(seeds: str) -> Any:
+    """``--seed`` (default 0): the random seed of the command's ``seeds``; check it with
+    :func:`_check_seed`."""
+    return typer.Option(0, "--seed", help=f"Random seed of {seeds}.")
+
+
+def alpha_option(levels: str) -> Any:
+    """``--alpha`` (default :data:`DEFAULT_ALPHA`): an error level in (0, 1); ``levels`` (a sentence)
+    says which error rate it bounds. Check it with ``check("--alpha", alpha, LEVEL)``."""
+    return typer.Option(DEFAULT_ALPHA, "--alpha", help=f"Error level in (0, 1). {levels}")
+
+
+def json_option(prints: str = "the result as JSON instead of a table") -> Any:
+    """``--json``: print ``prints`` on stdout, machine-readable (no progress bars)."""
+    return typer.Option(False, "--json", help=f"Print {prints}.")
+
+
+def _spelling(name: str) -> str:
+    return name.replace("-", "_")
+
+
+def registered_spelling(value: str, names: Iterable[str]) -> str:
+    """The registered name ``value`` spells with ``-`` and ``_`` taken as the same character
+    (``gap_permutation`` -> ``gap-permutation``); ``value`` itself when it spells none, for the
+    choice check to refuse."""
+    names = tuple(names)
+    if value in names:
+        return value
+    matches = [name for name in names if _spelling(name) == _spelling(value)]
+    return matches[0] if len(matches) == 1 else value
+
 
 def _check_number(option: str, value: float | None, *, above: float | None = None,
                   at_least: float | None = None, below: float | None = None,

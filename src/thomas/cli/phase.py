@@ -9,7 +9,8 @@ import typer
 from rich.text import Text
 
 from thomas.cli import app, console, err_console, reports_input_errors
-from thomas.cli.options import _check_number, _check_output_file, _check_output_folder, _check_seed, _output_folder
+from thomas.cli.options import (_check_number, _check_output_file, _check_output_folder, _check_seed,
+                                _output_folder, json_option, out_folder, seed_option)
 from thomas.cli.tables import print_table
 from thomas.errors import InputError
 from thomas.params import Integer, check
@@ -26,7 +27,7 @@ app.add_typer(phase_app, name="phase")
 def phase_detect(
     curves: str = typer.Argument(..., help="CSV with columns run,step,<metric>."),
     metric: str = typer.Option("value", "--metric", "-m", help="Metric column to analyse."),
-    as_json: bool = typer.Option(False, "--json", help="Print JSON instead of a table."),
+    as_json: bool = json_option(),
     plot: str = typer.Option(None, "--plot", help="Write a figure of the runs and onsets here."),
     bic_margin: float = typer.Option(None, "--bic-margin", help="Evidence required (BIC units)."),
     max_width: float = typer.Option(
@@ -35,7 +36,7 @@ def phase_detect(
     bootstrap: int = typer.Option(
         0, "--bootstrap", help="Parametric-bootstrap replicates for p_smooth (0: BIC margin)."
     ),
-    seed: int = typer.Option(0, "--seed", help="Seed of the bootstrap."),
+    seed: int = seed_option("the bootstrap"),
 ) -> None:
     """Detect abrupt transitions (vs smooth exponential/power/linear learning) in each run."""
     import json
@@ -87,11 +88,10 @@ def phase_study(
     source: str = typer.Argument(..., help="Sweep folder, or its results .parquet/.csv."),
     metric: list[str] = typer.Option(..., "--metric", "-m", help="Metric column (repeatable)."),
     step: str = typer.Option("step", "--step", help="Time column."),
-    out: str = typer.Option(..., "--out", "-o", help="Folder for report.md, tables, figures."),
+    out: str = out_folder(holds="report.md, tables, figures"),
     flags: bool = typer.Option(True, "--flags/--no-flags", help="Compute catastrophe flags."),
-    seed: int = typer.Option(0, "--seed", help="Seed of bootstraps, jitter and surrogates."),
-    as_json: bool = typer.Option(False, "--json", help="Print the summary, flags and coincidence "
-                                 "tables as JSON."),
+    seed: int = seed_option("the bootstraps, jitter and surrogates"),
+    as_json: bool = json_option("the summary, flags and coincidence tables as JSON"),
 ) -> None:
     """Transitions per config and metric of a sweep, their coincidence, flags; writes a report."""
     from pathlib import Path
@@ -137,11 +137,9 @@ def phase_control_study(
                                 "file (.parquet/.csv)."),
     move: str = typer.Argument(..., help="The selfdetect_move sweep with perturbation=move."),
     delay: str = typer.Argument(..., help="The selfdetect_move sweep with perturbation=delay."),
-    out: str = typer.Option(..., "--out", "-o", help="Folder for flags.csv, the tables, figures "
-                            "and report.md."),
-    seed: int = typer.Option(0, "--seed", help="Seed of the dip-test jitter, surrogates and "
-                             "bootstrap."),
-    as_json: bool = typer.Option(False, "--json", help="Print the flags as JSON instead of a table."),
+    out: str = out_folder(holds="flags.csv, the tables, figures and report.md"),
+    seed: int = seed_option("the dip-test jitter, surrogates and bootstrap"),
+    as_json: bool = json_option("the flags as JSON instead of a table"),
 ) -> None:
     """Gilmore's flags of the self-detection control experiment (docs/research-question.md)."""
     from thomas.analysis.control_study import write_control_study

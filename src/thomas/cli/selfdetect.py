@@ -9,10 +9,12 @@ import typer
 from rich.text import Text
 
 from thomas.cli import app, console, err_console, reports_input_errors
-from thomas.cli.options import _check_number, _check_output_file, _check_output_folder, _check_seed, _output_folder
+from thomas.cli.options import (_check_number, _check_output_file, _check_output_folder, _check_seed,
+                                _output_folder, alpha_option, json_option, out_folder, registered_spelling,
+                                seed_option)
 from thomas.cli.tables import print_table
 from thomas.errors import InputError, require_extra
-from thomas.params import BUDGET
+from thomas.params import BUDGET, LEVEL, check
 
 UNOFFERED_TESTS = ("transfer-entropy",)
 """Tests of :data:`thomas.selfdetect.TESTS` that ``selfdetect`` and ``babble`` do not offer: not
@@ -128,19 +130,19 @@ def selfdetect(
     test: str = typer.Option("gap-permutation", "--test",
                              help="gap-permutation (default: anytime-valid, needs no law) | schedule-redraw "
                              "(anytime-valid, with --law) | circular-shift | p-star | g-test (the iid "
-                             "baseline: not within alpha on autocorrelated frames; see docs/selfdetect.md)."),
-    alpha: float = typer.Option(0.05, "--alpha", help="Error level: P(any false self) for gap-permutation and "
-                                "schedule-redraw; the false discovery rate (bh) or family-wise error (holm) "
-                                "of the others."),
+                             "baseline: not within alpha on autocorrelated frames; see docs/selfdetect.md); _ is "
+                             "read as -."),
+    alpha: float = alpha_option("P(any false self) for gap-permutation and schedule-redraw; the false "
+                                "discovery rate (bh) or family-wise error (holm) of the others."),
     correction: str = typer.Option("bh", "--correction", help="bh | by (false discovery rate; by under any "
                                    "dependence) | holm | bonferroni (family-wise error)."),
-    as_json: bool = typer.Option(False, "--json", help="Print JSON instead of a table."),
+    as_json: bool = json_option(),
     plot: str = typer.Option(None, "--plot", help="Draw evidence over time (Fig. 4c) to this image file."),
     commands_topic: str = typer.Option("/thomas/commands", "--commands-topic", help="MCAP / bag topic."),
     tracks_topic: str = typer.Option("/thomas/tracks", "--tracks-topic", help="MCAP / bag topic."),
     bin_width: float = typer.Option(0.1, "--bin-width", help="Delay bin width, seconds."),
     cap: float = typer.Option(2.0, "--cap", help="Delays above this share the last bin, seconds."),
-    seed: int = typer.Option(0, "--seed", help="Seeds the schedule redraws and the delay bootstrap."),
+    seed: int = seed_option("the schedule redraws and the delay bootstrap"),
     law: str = typer.Option(None, "--law", help="schedule-redraw: the law the robot babbled by, "
                             "uniform:MIN,MAX or shifted-exponential:MIN,MEAN_WAIT (s); default: the "
                             "recording's own gaps resampled (approximate)."),
@@ -159,8 +161,9 @@ def selfdetect(
 
     from thomas.information.significance import available_corrections
 
+    test = registered_spelling(test, _offered_tests())
     _check_choice("--test", test, _offered_tests())
-    _check_number("--alpha", alpha, above=0.0, below=1.0)
+    check("--alpha", alpha, LEVEL)
     _check_choice("--correction", correction, available_corrections())
     _check_delay_binning(bin_width, cap)
     _check_seed("--seed", seed)
@@ -250,8 +253,8 @@ def _warn_on_time_unit(frame_times_s, binning, *, path) -> None:
 @reports_input_errors
 def babble(
     duration: float = typer.Option(60.0, "--duration", help="Seconds of motor babbling."),
-    seed: int = typer.Option(0, "--seed", help="Seeds the world's babbling schedules and tracking."),
-    out: str = typer.Option(..., "--out", "-o", help="Output folder (commands.csv, tracks.csv, babbling.mcap)."),
+    seed: int = seed_option("the world's babbling schedules and tracking"),
+    out: str = out_folder(holds="commands.csv, tracks.csv and babbling.mcap"),
     fps: float = typer.Option(30.0, "--fps", help="Camera frame rate."),
     tracking: str = typer.Option("image", "--tracking", help="image (render + segment) | projected (fast)."),
     babbling: str = typer.Option("all", "--babbling", help="Which joints each command sets: all | subset "
@@ -261,12 +264,13 @@ def babble(
         "schedule-redraw",
         "--test",
         help="Test used for the report. Default schedule-redraw: the robot knows the law it babbles by, "
-        "so the test is exact and decides as soon as the evidence allows.",
+        "so the test is exact and decides as soon as the evidence allows. Names as in thomas selfdetect "
+        "--help; _ is read as -.",
     ),
-    alpha: float = typer.Option(0.05, "--alpha", help="Error level. The default test (schedule-redraw) and "
-                                "gap-permutation control the family-wise error, P(any false self), at "
-                                "every look; the others the false discovery rate (BH)."),
-    as_json: bool = typer.Option(False, "--json", help="Print JSON instead of a table."),
+    alpha: float = alpha_option("The default test (schedule-redraw) and gap-permutation control the "
+                                "family-wise error, P(any false self), at every look; the others the "
+                                "false discovery rate (BH)."),
+    as_json: bool = json_option(),
     record_video: bool = typer.Option(False, "--record-video", help="Also write video.mp4 and truth.npz "
                                       "(per-pixel share of frames showing our arm / the other arm)."),
     robot: str = typer.Option(None, "--robot", help="Babble with this MJCF arm (hinge joints) in place of "
@@ -282,10 +286,11 @@ def babble(
         raise InputError(f"unknown --tracking {tracking!r}; choose image or projected")
     if babbling not in ("all", "subset", "single", "active"):
         raise InputError(f"unknown design {babbling!r}; choose all, subset, single or active", option="--babbling")
+    test = registered_spelling(test, _offered_tests())
     _check_choice("--test", test, _offered_tests())
     _check_number("--duration", duration, above=0.0, at_most=MAX_SIMULATED_S)
     _check_number("--fps", fps, above=0.0, at_most=MAX_FPS)
-    _check_number("--alpha", alpha, above=0.0, below=1.0)
+    check("--alpha", alpha, LEVEL)
     _check_seed("--seed", seed)
     _check_output_folder("--out", out)
     require_extra("sim", "thomas babble")

@@ -7,7 +7,8 @@ from pathlib import Path
 import typer
 
 from thomas.cli import app, console, err_console, reports_input_errors
-from thomas.cli.options import _check_output_file, _check_output_folder, _check_seed
+from thomas.cli.options import (_check_output_file, _check_output_folder, _check_seed, json_option, out_file,
+                                out_folder)
 from thomas.errors import InputError
 from thomas.params import Integer, check
 
@@ -39,7 +40,7 @@ def sweep_run(
     experiment: str = typer.Argument(
         None, help="Registered experiment name or package.module:function (or use --spec)."
     ),
-    out: str = typer.Option(..., "--out", "-o", help="Sweep folder (resumed if it exists)."),
+    out: str = out_folder(holds="the sweep (resumed if it exists)"),
     seeds: int = typer.Option(None, "--seeds", help="Seeds 0 .. N-1."),
     seed_list: str = typer.Option(None, "--seed-list", help="Comma-separated seeds."),
     set_: list[str] = typer.Option([], "--set", help="KEY=VALUE in every config (repeatable)."),
@@ -49,7 +50,7 @@ def sweep_run(
     engine: str = typer.Option("local", "--engine", help="local (process pool) or ray."),
     address: str = typer.Option(None, "--address", help="Ray cluster address (--engine ray)."),
     max_attempts: int = typer.Option(3, "--max-attempts", help="Tries per run if a worker dies."),
-    as_json: bool = typer.Option(False, "--json", help="Print the outcome as JSON."),
+    as_json: bool = json_option("the outcome as JSON"),
     wait: bool = typer.Option(False, "--wait", help="If another sweep uses --out, wait for it."),
 ) -> None:
     """Run (or resume) every seed x configuration; each run is recorded atomically (Parquet).
@@ -126,7 +127,7 @@ def sweep_run(
 @reports_input_errors
 def sweep_collect(
     folder: str = typer.Argument(..., help="Sweep folder."),
-    out: str = typer.Option(None, "--out", "-o", help="Parquet file (default FOLDER/partial.parquet)."),
+    out: str = out_file(None, holds="the runs as Parquet (default FOLDER/partial.parquet)"),
 ) -> None:
     """Gather the runs recorded so far (e.g. of an unfinished sweep) into one Parquet file.
 

@@ -38,6 +38,7 @@ import numpy as np
 import pandas as pd
 
 from thomas.errors import InputError
+from thomas.params import LEVEL, check
 
 __all__ = [
     "REACH_END_S",
@@ -233,8 +234,7 @@ def ideal_decisions(recording, *, alpha: float = 0.05, n_features: int | None = 
         crossed), ``n_commands_at_decision`` (distinct commands issued by ``decided_at_s``),
         ``p0``; ``p1``, ``q1`` of the recording.
     """
-    if not 0.0 < alpha < 1.0:
-        raise InputError(f"alpha must be in (0, 1), got {alpha}", option="alpha")
+    alpha = check("alpha", alpha, LEVEL)
     observations = IdealObservations(recording)
     p1, q1 = observations.self_rates(recording.joints)
     active = observations.active()  # (J, C)

@@ -46,6 +46,7 @@ from scipy.special import xlogy
 
 from thomas.errors import InputError
 from thomas.information.significance import benjamini_hochberg, declustered_p_values
+from thomas.params import LEVEL, check
 from thomas.selfdetect.motion import RegionMotion
 from thomas.selfdetect.variables import DelayBinning
 
@@ -241,8 +242,7 @@ class RegionSelfDetector:
     cleanup: bool = True
 
     def __post_init__(self) -> None:
-        if not 0 < self.alpha < 1:
-            raise InputError(f"alpha must be in (0, 1), got {self.alpha!r}")
+        self.alpha = check("alpha", self.alpha, LEVEL)
         if not (0 < self.shift_step_s and 0 < self.min_shift_s <= self.max_shift_s):
             raise InputError("need 0 < shift_step_s and 0 < min_shift_s <= max_shift_s, got "
                              f"{self.shift_step_s}, {self.min_shift_s}, {self.max_shift_s}")
