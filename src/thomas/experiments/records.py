@@ -103,12 +103,7 @@ def read_record(path: str | PathLike) -> tuple[pd.DataFrame, dict]:
         If it does not exist.
     """
     path = Path(path)
-    try:
-        table = pq.read_table(path)
-    except FileNotFoundError:
-        raise
-    except (OSError, pa.ArrowException) as error:
-        raise InputError(f"not a readable run record ({error})", path=path) from None
+    table = _open_record(path, pq.read_table)
     return table.to_pandas(), _metadata(table.schema, path)
 
 
@@ -121,13 +116,18 @@ def read_record_metadata(path: str | PathLike) -> dict:
         As :func:`read_record`.
     """
     path = Path(path)
+    return _metadata(_open_record(path, pq.read_schema), path)
+
+
+def _open_record(path: Path, read):
+    """``read(path)`` (the whole table or its schema); a damaged file is an :class:`InputError`
+    naming it, a missing one stays :class:`FileNotFoundError`."""
     try:
-        schema = pq.read_schema(path)
+        return read(path)
     except FileNotFoundError:
         raise
     except (OSError, pa.ArrowException) as error:
         raise InputError(f"not a readable run record ({error})", path=path) from None
-    return _metadata(schema, path)
 
 
 def _metadata(schema: pa.Schema, path: Path) -> dict:
