@@ -159,6 +159,7 @@ class PushController:
         self.world = world
         self.contacts = contacts
         self.geometry = ArmGeometry.from_model(world.model)
+        self._cap_of, self._part_of, self._tip_geom = self._contact_lookup()
         s0, e0 = self.geometry.level_ik(PRE_PRESS_CENTRE_R_M, PRE_PRESS_CENTRE_Z_M)
         self.centre = np.array([0.0, s0, e0])
         jac = self._level_jacobian(s0, e0)  # d(r, z) / d(s, e)
@@ -259,9 +260,10 @@ class PushController:
         targets[:, 3] += pitch_rad
         return targets
 
-    def _contact_lookup(self) -> tuple[np.ndarray, np.ndarray]:
+    def _contact_lookup(self) -> tuple[np.ndarray, np.ndarray, int]:
         """Per geom of the model: the cap index (-1: not a cap) and the finger part code (index
-        into :data:`CONTACT_PARTS`, the tip sphere as ``"tip"``; -1: not the robot's)."""
+        into :data:`CONTACT_PARTS`, the tip sphere as ``"tip"``; -1: not the robot's); and the
+        tip sphere's geom id. The model does not change, so this is built once."""
         import mujoco
 
         model = self.world.model
@@ -273,7 +275,7 @@ class PushController:
         part_of[robot] = CONTACT_PARTS.index("knuckle")
         for name, part in ((SHAFT_GEOM, "side"), (TIP_GEOM, "tip")):
             part_of[mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_GEOM, name)] = CONTACT_PARTS.index(part)
-        return cap_of, part_of
+        return cap_of, part_of, mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_GEOM, TIP_GEOM)
 
     def push(self, behaviour: np.ndarray) -> PushTrace:
         """Execute one push from behaviour b (already validated) and return its trace."""
@@ -317,11 +319,10 @@ class PushController:
         tips = np.zeros((n_max, 3))
         marker = world.marker_geom_ids[world.fingertip_marker_index]
         geom_xpos = data.geom_xpos
-        cap_of, part_of = self._contact_lookup()
+        cap_of, part_of, tip_geom = self._cap_of, self._part_of, self._tip_geom
         touch_depth = np.full(len(cap_adr), -np.inf)  # deepest press of each cap while touched
         touch_part = np.full(len(cap_adr), -1)
         touch_point = np.full((len(cap_adr), 3), np.nan)
-        tip_geom = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_GEOM, TIP_GEOM)
 
         def touch():
             """Record the finger part touching each cap when that cap is deeper than before."""
