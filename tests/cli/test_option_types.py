@@ -9,9 +9,9 @@ import pytest
 import typer
 from typer.testing import CliRunner
 
+from tests.recordings import write_recording
 from thomas.cli import app
 from thomas.cli.options import registered_spelling
-from thomas.selfdetect.synthetic import synthetic_recording
 
 runner = CliRunner()
 
@@ -83,9 +83,7 @@ def test_registered_spelling_reads_dash_and_underscore_alike(value, names, expec
 @pytest.fixture(scope="module")
 def recording_files(tmp_path_factory):
     folder = tmp_path_factory.mktemp("recording")
-    recording = synthetic_recording(3, duration_s=60.0, fps=20.0)
-    recording.commands.to_csv(folder / "commands.csv", index=False)
-    recording.tracks.to_csv(folder / "tracks.csv", index=False)
+    write_recording(folder, 3, duration_s=60.0, fps=20.0)
     return folder
 
 

@@ -13,11 +13,11 @@ from rich.console import Console
 from rich.table import Table
 from typer.testing import CliRunner
 
+from tests.recordings import write_recording
 from thomas.cli import app
 from thomas.cli.tables import print_table
 from thomas.information.significance import available_corrections
 from thomas.selfdetect import TESTS
-from thomas.selfdetect.synthetic import synthetic_recording
 
 runner = CliRunner()
 
@@ -25,9 +25,7 @@ runner = CliRunner()
 @pytest.fixture(scope="module")
 def recording_files(tmp_path_factory):
     folder = tmp_path_factory.mktemp("recording")
-    recording = synthetic_recording(3, duration_s=60.0, fps=20.0)
-    recording.commands.to_csv(folder / "commands.csv", index=False)
-    recording.tracks.to_csv(folder / "tracks.csv", index=False)
+    write_recording(folder, 3, duration_s=60.0, fps=20.0)
     return folder
 
 

@@ -5,8 +5,8 @@ import json
 import pytest
 from typer.testing import CliRunner
 
+from tests.recordings import write_recording
 from thomas.cli import app
-from thomas.selfdetect.synthetic import synthetic_recording
 
 runner = CliRunner()
 
@@ -14,10 +14,7 @@ runner = CliRunner()
 @pytest.fixture(scope="module")
 def recording_files(tmp_path_factory):
     folder = tmp_path_factory.mktemp("recording")
-    recording = synthetic_recording(3, duration_s=60.0, fps=20.0)
-    recording.commands.to_csv(folder / "commands.csv", index=False)
-    recording.tracks.to_csv(folder / "tracks.csv", index=False)
-    return folder, recording
+    return folder, write_recording(folder, 3, duration_s=60.0, fps=20.0)
 
 
 def test_json_output(recording_files):

@@ -13,6 +13,7 @@ import pytest
 from typer.testing import CliRunner
 
 from tests.cli_contract import error_line
+from tests.recordings import write_recording
 from thomas.cli import app
 from thomas.errors import EXIT_BAD_INPUT, EXIT_MISSING_EXTRA, EXTRAS
 
@@ -23,12 +24,8 @@ runner = CliRunner()
 
 @pytest.fixture(scope="module")
 def recording(tmp_path_factory):
-    from thomas.selfdetect.synthetic import synthetic_recording
-
     folder = tmp_path_factory.mktemp("recording")
-    run = synthetic_recording(1, duration_s=20.0, fps=10.0)
-    run.commands.to_csv(folder / "commands.csv", index=False)
-    run.tracks.to_csv(folder / "tracks.csv", index=False)
+    write_recording(folder, 1, duration_s=20.0, fps=10.0)
     return folder
 
 

@@ -18,6 +18,7 @@ from hypothesis import strategies as st
 from typer.testing import CliRunner
 
 from tests.cli_contract import error_line
+from tests.recordings import write_recording
 from thomas.cli import app
 from thomas.errors import EXIT_BAD_INPUT, InputError
 from thomas.io.tables import read_commands, read_tracks
@@ -106,12 +107,8 @@ def _reads_or_refuses(reader, path: Path) -> None:
 
 @pytest.fixture(scope="module")
 def good_recording(tmp_path_factory):
-    from thomas.selfdetect.synthetic import synthetic_recording
-
     folder = tmp_path_factory.mktemp("good")
-    recording = synthetic_recording(0, duration_s=20.0, fps=10.0)
-    recording.commands.to_csv(folder / "commands.csv", index=False)
-    recording.tracks.to_csv(folder / "tracks.csv", index=False)
+    write_recording(folder, 0, duration_s=20.0, fps=10.0)
     return folder
 
 

@@ -11,6 +11,7 @@ from hypothesis import strategies as st
 from scipy.stats import kstest
 from typer.testing import CliRunner
 
+from tests.recordings import write_recording
 from thomas.cli import app
 from thomas.errors import InputError
 from thomas.selfdetect import SelfDetector, ShiftedExponentialGaps, UniformGaps, synthetic_recording
@@ -121,9 +122,7 @@ def test_clock_tolerance_is_at_least_a_frame():
 @pytest.fixture(scope="module")
 def recording_files(tmp_path_factory):
     folder = tmp_path_factory.mktemp("law")
-    recording = synthetic_recording(5, duration_s=30.0, fps=20.0, law=UniformGaps(0.87, 2.23))
-    recording.commands.to_csv(folder / "commands.csv", index=False)
-    recording.tracks.to_csv(folder / "tracks.csv", index=False)
+    write_recording(folder, 5, duration_s=30.0, fps=20.0, law=UniformGaps(0.87, 2.23))
     return folder
 
 
